@@ -1,0 +1,7 @@
+"""``python -m ecodrive`` runs the command line."""
+
+import sys
+
+from ecodrive.cli import main
+
+sys.exit(main())

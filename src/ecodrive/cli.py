@@ -1,0 +1,189 @@
+"""The ``ecodrive`` command: parses arguments, calls the library, maps errors to exit codes.
+
+Exit codes: 0 success, 1 a run failed (``SimulationError``, ``InfeasibleProblem``), 2 bad input (a scenario file or
+an argument), 130 interrupted. Errors are printed on one line, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from ecodrive.errors import EcodriveError, UsageError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= value < 2**31:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in 0..2147483647")
+    return value
+
+
+def _out_dir(text: str) -> Path:
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
+    return path
+
+
+def _cmd_eco_cruise(args: argparse.Namespace) -> int:
+    from ecodrive.scenario import load_scenario
+    from ecodrive.vehicle.fuel import FUEL_MODELS, get_fuel_model
+
+    sc = load_scenario(args.scenario)
+    fuel_name = args.fuel_model or sc.controller.fuel_model
+    if fuel_name not in FUEL_MODELS:
+        raise UsageError(f"unknown fuel model {fuel_name!r} (known: {', '.join(FUEL_MODELS)})")
+    from ecodrive.atomic import write_json
+    from ecodrive.optimize import DPConfig, solve_eco_cruise
+    from ecodrive.report.figures import plot_eco_cruise
+    from ecodrive.route import Route
+    from ecodrive.vehicle.params import vehicle_from_spec
+
+    route = Route.from_scenario(sc)
+    vehicle = vehicle_from_spec(sc.vehicle.preset, dict(sc.vehicle.model_extra or {}))
+    c = sc.controller
+    cfg = DPConfig(
+        ds_m=args.ds or c.ds_m,
+        dv_mps=args.dv or c.dv_mps,
+        time_weight_g_per_s=c.time_weight_g_per_s,
+        comfort_accel_mps2=c.comfort_accel_mps2,
+        comfort_decel_mps2=c.comfort_decel_mps2,
+    )
+    profile = solve_eco_cruise(route, vehicle, get_fuel_model(fuel_name, vehicle), cfg, stop_at_signals=True)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    profile.to_csv(out / "profile.csv")
+    plot_eco_cruise(route, profile, out / "eco_cruise.png", title=f"Eco-Cruise on {sc.name} ({fuel_name} model)")
+    l100 = profile.fuel_g / vehicle.fuel_density_g_per_l / route.length_m * 1e5
+    write_json(
+        out / "eco_cruise.json",
+        {
+            "scenario": sc.name,
+            "fuel_model": fuel_name,
+            "ds_m": cfg.ds_m,
+            "dv_mps": cfg.dv_mps,
+            "fuel_g": profile.fuel_g,
+            "trip_time_s": profile.trip_time_s,
+            "l_per_100km": l100,
+        },
+    )
+    print(f"Eco-Cruise on {sc.name}: fuel {profile.fuel_g:.2f} g, trip time {profile.trip_time_s:.1f} s ", end="")
+    print(f"(without waits), {l100:.2f} L/100 km; wrote {out / 'profile.csv'} and {out / 'eco_cruise.png'}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from ecodrive.experiments.cases import get_case
+    from ecodrive.scenario import load_scenario
+    from ecodrive.sim.runner import run_case
+
+    sc = load_scenario(args.scenario)
+    case = get_case(args.case)
+    result = run_case(
+        sc,
+        case,
+        backend=args.backend,
+        seed=args.seed,
+        no_traffic=args.no_traffic,
+        gui=args.gui,
+    )
+    result.write(args.out)
+    s = result.summary
+    hb = f", HBEFA4 {s['fuel_g_hbefa']:.2f} g" if s.get("fuel_g_hbefa") is not None else ""
+    print(
+        f"{case.name} on {sc.name} ({s['backend']}, seed {s['seed']}): fuel {s['fuel_g']:.2f} g{hb}, "
+        f"travel time {s['travel_time_s']:.1f} s, stops {s['stops']}, collisions {s['collisions']}, "
+        f"red-light violations {s['red_light_violations']}; wrote {args.out}/summary.json and trajectory.csv"
+    )
+    return 0
+
+
+def _cmd_cases(args: argparse.Namespace) -> int:
+    from ecodrive.experiments.cases import CASES
+
+    for c in CASES.values():
+        num = "-" if c.number is None else str(c.number)
+        traffic = "traffic" if c.with_traffic else "no traffic"
+        print(f"{num:>2}  {c.name:<12} {traffic:<10}  {c.title}")
+    return 0
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from ecodrive.scenario import builtin_scenarios, load_scenario
+
+    for name in builtin_scenarios():
+        sc = load_scenario(name)
+        print(f"{name}: {sc.length_m:.0f} m, {len(sc.route.signals)} signals, {len(sc.route.stop_signs)} STOP signs")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``ecodrive`` command."""
+    p = _Parser(prog="ecodrive", description="Eco-driving for connected and automated vehicles.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    e = sub.add_parser("eco-cruise", help="compute the Eco-Cruise DP speed profile of a scenario")
+    e.add_argument("scenario", help="built-in scenario name (e.g. arlington) or path to a TOML file")
+    e.add_argument("--out", type=_out_dir, required=True, help="output folder")
+    e.add_argument("--ds", type=_positive_float, default=None, help="DP stage length [m]")
+    e.add_argument("--dv", type=_positive_float, default=None, help="DP speed resolution [m/s]")
+    e.add_argument("--fuel-model", default=None, help="fuel model (paper, willans)")
+    e.set_defaults(func=_cmd_eco_cruise)
+
+    s = sub.add_parser("simulate", help="run one case of a scenario in closed loop")
+    s.add_argument("scenario", help="built-in scenario name or path to a TOML file")
+    s.add_argument("--case", required=True, help="case name or number (see `ecodrive cases`)")
+    s.add_argument("--out", type=_out_dir, required=True, help="output folder")
+    s.add_argument("--backend", choices=["sumo", "kinematic"], default="sumo", help="simulation backend")
+    s.add_argument("--seed", type=_seed, default=None, help="traffic seed (default: the scenario's)")
+    s.add_argument("--no-traffic", action="store_true", help="run the case without the scenario's traffic")
+    s.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (SUMO backend)")
+    s.set_defaults(func=_cmd_simulate)
+
+    c = sub.add_parser("cases", help="list the cases")
+    c.set_defaults(func=_cmd_cases)
+    sc = sub.add_parser("scenarios", help="list the built-in scenarios")
+    sc.set_defaults(func=_cmd_scenarios)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``ecodrive`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except EcodriveError as exc:
+        print(f"ecodrive: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("ecodrive: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

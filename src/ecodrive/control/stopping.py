@@ -1,0 +1,26 @@
+"""Stopping at a line: the terminal law shared by every mode that has to stop (red light, STOP sign, route end)."""
+
+from __future__ import annotations
+
+STOP_TARGET_BEFORE_LINE_M = 0.25
+"""The ego aims to stop with its front this far before the stop line (within the 0.5 m tolerance) [m]."""
+STOPPED_SPEED_MPS = 0.1
+"""Below this speed the ego counts as stopped [m/s]."""
+
+
+def stop_accel_mps2(speed_mps: float, distance_to_line_m: float) -> float:
+    """Constant deceleration that stops the ego ``STOP_TARGET_BEFORE_LINE_M`` before the line [m/s^2] (<= 0).
+
+    Past the target point it asks for the full stop at once (the vehicle's brake limit then applies).
+    """
+    d = distance_to_line_m - STOP_TARGET_BEFORE_LINE_M
+    if speed_mps <= 0.0:
+        return 0.0
+    if d <= 0.02:
+        return -speed_mps / 0.1
+    return -(speed_mps * speed_mps) / (2.0 * d)
+
+
+def braking_distance_m(speed_mps: float, decel_mps2: float) -> float:
+    """Distance to stop from a speed at a constant deceleration [m]."""
+    return speed_mps * speed_mps / (2.0 * decel_mps2)

@@ -1,0 +1,1 @@
+"""The study's cases and the Monte Carlo sweeps."""

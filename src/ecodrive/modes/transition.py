@@ -1,0 +1,84 @@
+"""The Transition State of the paper's eq. (17)-(20): a cubic speed change between two driving modes.
+
+With ``dv = v_target - v_trig`` and ``tau = t - t_trig``, the speed-up of eq. (17)-(18) is
+
+    v(tau) = v_trig + dv ((tau / (4 dv) - 1)^3 + 1),    0 <= tau <= 4 dv,
+
+so the change lasts ``4 |dv|`` seconds (``dv`` in m/s), starts with the acceleration ``3/4`` m/s^2 and ends with
+zero acceleration. After ``4 |dv|`` seconds the speed stays at the target.
+
+Eq. (19)-(20) as printed would move the speed the wrong way when ``v_lim,low < v_trig``: ``v_chg,dec`` of eq. (20)
+is then negative for ``tau > 0`` and eq. (19) subtracts it, raising the speed; its duration ``4 (v_lim,low -
+v_trig)`` is negative as well. The intended speed-down, implemented here, is the mirror image of the speed-up:
+the same cubic with ``dv < 0`` and the duration ``4 |dv|``, so the speed decreases smoothly from ``v_trig`` to
+``v_lim,low`` with the deceleration ``3/4`` m/s^2 at the start and zero at the end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SECONDS_PER_MPS = 4.0
+"""Duration of the transition per m/s of speed change, the factor 4 of eq. (18) and (20) [s per m/s]."""
+
+
+def transition_duration_s(v_trig_mps: float, v_target_mps: float) -> float:
+    """Duration of the transition, ``4 |v_target - v_trig|`` [s]."""
+    return SECONDS_PER_MPS * abs(v_target_mps - v_trig_mps)
+
+
+def transition_speed_mps(v_trig_mps: float, v_target_mps: float, elapsed_s: float) -> float:
+    """Eq. (17)-(18) for a speed-up and the intended eq. (19)-(20) for a speed-down, ``elapsed_s`` after the
+    trigger [m/s]."""
+    dv = v_target_mps - v_trig_mps
+    duration = SECONDS_PER_MPS * abs(dv)
+    if elapsed_s >= duration:
+        return v_target_mps
+    if elapsed_s <= 0.0:
+        return v_trig_mps
+    x = elapsed_s / duration - 1.0
+    return v_trig_mps + dv * (x**3 + 1.0)
+
+
+def transition_accel_mps2(v_trig_mps: float, v_target_mps: float, elapsed_s: float) -> float:
+    """Time derivative of :func:`transition_speed_mps`: ``sign(dv) 3/4 (1 - tau / (4 |dv|))^2`` [m/s^2]."""
+    dv = v_target_mps - v_trig_mps
+    duration = SECONDS_PER_MPS * abs(dv)
+    if elapsed_s >= duration or elapsed_s < 0.0:
+        return 0.0
+    x = elapsed_s / duration - 1.0
+    return 3.0 * dv * x * x / duration
+
+
+@dataclass(frozen=True)
+class TransitionState:
+    """A transition triggered at ``t_trig_s`` with the ego at ``v_trig_mps``, towards ``v_target_mps``."""
+
+    v_trig_mps: float
+    """Speed when the transition started (the paper's v_trig) [m/s]."""
+    v_target_mps: float
+    """Speed to reach: the speed limit or Eco-Cruise speed above (v_lim) or below (v_lim,low) [m/s]."""
+    t_trig_s: float
+    """Time the transition started (the paper's t_trig) [s]."""
+
+    @property
+    def duration_s(self) -> float:
+        """``4 |v_target - v_trig|`` [s]."""
+        return transition_duration_s(self.v_trig_mps, self.v_target_mps)
+
+    @property
+    def is_speed_up(self) -> bool:
+        """Whether the transition raises the speed (eq. 17-18) rather than lowering it (eq. 19-20)."""
+        return self.v_target_mps > self.v_trig_mps
+
+    def speed_at(self, t_s: float) -> float:
+        """Recommended transition speed v_trans at absolute time ``t_s`` [m/s]."""
+        return transition_speed_mps(self.v_trig_mps, self.v_target_mps, t_s - self.t_trig_s)
+
+    def accel_at(self, t_s: float) -> float:
+        """Acceleration of the transition speed at absolute time ``t_s`` [m/s^2]."""
+        return transition_accel_mps2(self.v_trig_mps, self.v_target_mps, t_s - self.t_trig_s)
+
+    def done(self, t_s: float) -> bool:
+        """Whether the transition has reached its target speed at ``t_s``."""
+        return t_s - self.t_trig_s >= self.duration_s

@@ -1,0 +1,198 @@
+"""The Route: one distance-indexed description of the road that the DP, the controllers and both backends share.
+
+Positions ``s`` are metres along the ego's direction from the start of the route. Grades are constant within a
+segment (the elevation is linear between segment ends), speed limits are constant within a segment.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ecodrive.scenario import Scenario
+
+SignalState = Literal["G", "Y", "R"]
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A fixed-time traffic light for the route's direction: green from ``offset_s`` (mod cycle), then yellow, then red."""
+
+    id: str
+    position_m: float
+    """Stop line [m along the route]."""
+    cycle_s: float
+    """Cycle length [s]."""
+    green_s: float
+    """Green duration [s]."""
+    yellow_s: float
+    """Yellow duration [s]."""
+    offset_s: float
+    """Time at which a green begins, modulo the cycle [s]."""
+
+    @property
+    def red_s(self) -> float:
+        """Red duration [s]."""
+        return self.cycle_s - self.green_s - self.yellow_s
+
+    def phase_time_s(self, t_s: float) -> float:
+        """Time since the current cycle's green began, in [0, cycle) [s]."""
+        return (t_s - self.offset_s) % self.cycle_s
+
+    def state_at(self, t_s: float) -> SignalState:
+        """Signal state at absolute time ``t_s``."""
+        tau = self.phase_time_s(t_s)
+        if tau < self.green_s:
+            return "G"
+        if tau < self.green_s + self.yellow_s:
+            return "Y"
+        return "R"
+
+    def time_to_switch_s(self, t_s: float) -> float:
+        """Time until the current state ends [s]."""
+        tau = self.phase_time_s(t_s)
+        if tau < self.green_s:
+            return self.green_s - tau
+        if tau < self.green_s + self.yellow_s:
+            return self.green_s + self.yellow_s - tau
+        return self.cycle_s - tau
+
+    def next_green_start_s(self, t_s: float) -> float:
+        """Absolute start time of the first green that begins after ``t_s`` (or now, if one begins at ``t_s``)."""
+        tau = self.phase_time_s(t_s)
+        return t_s + (0.0 if tau == 0 else self.cycle_s - tau)
+
+    def green_windows(self, t0_s: float, t1_s: float) -> list[tuple[float, float]]:
+        """Green intervals [start, end) overlapping [t0, t1] (absolute times) [s]."""
+        k0 = math.floor((t0_s - self.offset_s) / self.cycle_s) - 1
+        out = []
+        k = k0
+        while True:
+            start = self.offset_s + k * self.cycle_s
+            if start > t1_s:
+                break
+            end = start + self.green_s
+            if end > t0_s:
+                out.append((max(start, t0_s), end))
+            k += 1
+        return out
+
+
+@dataclass(frozen=True)
+class StopSign:
+    """An all-way STOP sign; its position comes from the map."""
+
+    id: str
+    position_m: float
+    """Stop line [m along the route]."""
+
+
+@dataclass(frozen=True)
+class Route:
+    """Distance-indexed road: speed limits, grade and elevation per segment; signals and STOP signs."""
+
+    name: str
+    segment_start_m: np.ndarray
+    """Start of each segment [m]."""
+    segment_end_m: np.ndarray
+    """End of each segment [m]."""
+    segment_speed_limit_mps: np.ndarray
+    """Speed limit of each segment [m/s]."""
+    segment_grade_rad: np.ndarray
+    """Grade of each segment [rad], positive uphill."""
+    boundary_elevation_m: np.ndarray
+    """Elevation at each segment boundary (n_segments + 1 values) [m]."""
+    signals: tuple[Signal, ...]
+    stop_signs: tuple[StopSign, ...]
+    lanes_per_direction: int
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> Route:
+        """Build the route of a validated scenario."""
+        segs = scenario.route.segments
+        lengths = np.array([s.length_m for s in segs], dtype=float)
+        ends = np.cumsum(lengths)
+        starts = ends - lengths
+        elev = [scenario.route.start_elevation_m]
+        for s in segs:
+            elev.append(elev[-1] if s.end_elevation_m is None else s.end_elevation_m)
+        elev_arr = np.array(elev, dtype=float)
+        grades = np.arctan(np.diff(elev_arr) / lengths)
+        signals = tuple(
+            Signal(sid, s.position_m, s.cycle_s, s.green_s, s.yellow_s, s.offset_s)
+            for sid, s in zip(scenario.signal_ids(), scenario.route.signals, strict=True)
+        )
+        stops = tuple(
+            StopSign(sid, s.position_m)
+            for sid, s in zip(scenario.stop_sign_ids(), scenario.route.stop_signs, strict=True)
+        )
+        return cls(
+            name=scenario.name,
+            segment_start_m=starts,
+            segment_end_m=ends,
+            segment_speed_limit_mps=np.array([s.speed_limit_mps for s in segs], dtype=float),
+            segment_grade_rad=grades,
+            boundary_elevation_m=elev_arr,
+            signals=tuple(sorted(signals, key=lambda x: x.position_m)),
+            stop_signs=tuple(sorted(stops, key=lambda x: x.position_m)),
+            lanes_per_direction=scenario.route.lanes_per_direction,
+        )
+
+    @property
+    def length_m(self) -> float:
+        """Total length [m]."""
+        return float(self.segment_end_m[-1])
+
+    def segment_index(self, s_m: ArrayLike) -> np.ndarray:
+        """Index of the segment holding each position (a boundary belongs to the segment after it)."""
+        s = np.asarray(s_m, dtype=float)
+        idx = np.searchsorted(self.segment_end_m, s, side="right")
+        return np.clip(idx, 0, len(self.segment_end_m) - 1)
+
+    def speed_limit_mps(self, s_m: ArrayLike) -> np.ndarray:
+        """Speed limit at each position [m/s]."""
+        return self.segment_speed_limit_mps[self.segment_index(s_m)]
+
+    def speed_limit_between_mps(self, s0_m: ArrayLike, s1_m: ArrayLike) -> np.ndarray:
+        """Lowest speed limit over [s0, s1] (every segment the interval touches) [m/s]."""
+        i0 = self.segment_index(s0_m)
+        i1 = np.searchsorted(self.segment_end_m, np.asarray(s1_m, float), side="left")
+        i1 = np.clip(i1, 0, len(self.segment_end_m) - 1)
+        lim = self.segment_speed_limit_mps
+        i0, i1 = np.broadcast_arrays(i0, i1)
+        out = np.empty(i0.shape)
+        for k, (a, b) in enumerate(zip(np.ravel(i0), np.ravel(i1), strict=True)):
+            out.flat[k] = lim[min(a, b) : max(a, b) + 1].min()
+        return out
+
+    def grade_rad(self, s_m: ArrayLike) -> np.ndarray:
+        """Grade at each position [rad] (constant within a segment)."""
+        return self.segment_grade_rad[self.segment_index(s_m)]
+
+    def elevation_m(self, s_m: ArrayLike) -> np.ndarray:
+        """Elevation at each position [m] (linear within a segment)."""
+        bounds = np.concatenate([[0.0], self.segment_end_m])
+        return np.interp(np.asarray(s_m, float), bounds, self.boundary_elevation_m)
+
+    def intersections(self) -> list[Signal | StopSign]:
+        """Signals and STOP signs in route order."""
+        items: list[Signal | StopSign] = [*self.signals, *self.stop_signs]
+        return sorted(items, key=lambda x: x.position_m)
+
+    def next_signal(self, s_m: float) -> Signal | None:
+        """The first signal whose stop line is at or ahead of ``s_m``."""
+        for sig in self.signals:
+            if sig.position_m >= s_m:
+                return sig
+        return None
+
+    def next_stop_sign(self, s_m: float) -> StopSign | None:
+        """The first STOP sign whose stop line is at or ahead of ``s_m``."""
+        for st in self.stop_signs:
+            if st.position_m >= s_m:
+                return st
+        return None

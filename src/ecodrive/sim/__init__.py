@@ -1,0 +1,1 @@
+"""Simulation backends (SUMO, kinematic) and the closed-loop runner."""

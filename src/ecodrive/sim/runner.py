@@ -1,0 +1,310 @@
+"""The closed loop: scenario + case + backend + seed -> trace and summary.
+
+The runner is the only place where a backend, the controller and the vehicle meet. Each control step it reads the
+backend's ground truth, turns it into the controller's :class:`Observation` (through the V2X layer), asks the
+controller for a command, integrates ecodrive's own longitudinal dynamics with the powertrain limits, and imposes the
+resulting speed in the backend.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ecodrive.atomic import write_json
+from ecodrive.control.observation import (
+    LeadVehicle,
+    Neighbour,
+    Observation,
+    SpatMessage,
+    StopSignAhead,
+)
+from ecodrive.control.supervisor import HighLevelController, MandatoryStop, ModeLogEntry
+from ecodrive.errors import SimulationError, UsageError
+from ecodrive.experiments.cases import Case
+from ecodrive.modes.base import ControllerParams
+from ecodrive.report.metrics import summarise
+from ecodrive.report.trace import Trace
+from ecodrive.route import Route
+from ecodrive.scenario import Scenario
+from ecodrive.sim.backend import Backend, EgoControl, EgoView, OtherVehicle, RunSpec, SignalView
+from ecodrive.vehicle import dynamics
+from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
+from ecodrive.vehicle.params import VehicleParams, vehicle_from_spec
+
+END_TOLERANCE_M = 1.0
+"""The run ends when the ego has stopped within this distance of the route's end (or left the network) [m]."""
+MAX_WAIT_FOR_ENTRY_S = 900.0
+"""A run fails if the ego has not entered the network this long after its departure time [s]."""
+MAX_TRIP_S = 3600.0
+"""A run fails if the ego has not finished this long after entering [s]."""
+
+
+@dataclass
+class RunResult:
+    """The outcome of one run."""
+
+    summary: dict[str, Any]
+    trace: Trace
+    mode_log: list[ModeLogEntry] = field(default_factory=list)
+    departures: list[tuple[str, float]] = field(default_factory=list)
+
+    def write(self, out_dir: str | Path) -> None:
+        """Write ``summary.json`` and ``trajectory.csv`` (atomically) into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        self.trace.to_csv(out / "trajectory.csv")
+        write_json(out / "summary.json", self.summary)
+
+
+def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s: float) -> ControllerParams:
+    """The controller parameters a scenario asks for."""
+    c = scenario.controller
+    return ControllerParams(
+        control_period_s=step_length_s,
+        comfort_accel_mps2=c.comfort_accel_mps2,
+        comfort_decel_mps2=c.comfort_decel_mps2,
+        jerk_limit_mps3=c.jerk_limit_mps3,
+        stop_sign_wait_s=scenario.ego.stop_sign_wait_s,
+        max_brake_decel_mps2=vehicle.max_brake_decel_mps2,
+    )
+
+
+def eco_cruise_profile(scenario: Scenario, route: Route, vehicle: VehicleParams, *, stop_at_signals: bool) -> Any:
+    """The Eco-Cruise DP profile for a scenario (stops at STOP signs; at signals too for the paper's case 1)."""
+    from ecodrive.optimize import DPConfig, solve_eco_cruise
+
+    c = scenario.controller
+    cfg = DPConfig(
+        ds_m=c.ds_m,
+        dv_mps=c.dv_mps,
+        time_weight_g_per_s=c.time_weight_g_per_s,
+        comfort_accel_mps2=c.comfort_accel_mps2,
+        comfort_decel_mps2=c.comfort_decel_mps2,
+    )
+    fuel = get_fuel_model(c.fuel_model, vehicle)
+    return solve_eco_cruise(route, vehicle, fuel, cfg, stop_at_signals=stop_at_signals, stop_at_stop_signs=True)
+
+
+def make_backend(name: str) -> Backend:
+    """A backend by name: ``"sumo"`` or ``"kinematic"``."""
+    if name == "kinematic":
+        from ecodrive.sim.kinematic import KinematicBackend
+
+        return KinematicBackend()
+    if name == "sumo":
+        from ecodrive.sim.sumo.backend import SumoBackend
+
+        return SumoBackend()
+    raise UsageError(f"unknown backend {name!r} (known: sumo, kinematic)")
+
+
+def _spat(views: tuple[SignalView, ...], t_s: float, range_m: float) -> tuple[SpatMessage, ...]:
+    from ecodrive.v2x import spat_from_views
+
+    return spat_from_views(views, t_s, range_m)
+
+
+def _neighbour(o: OtherVehicle | None) -> Neighbour | None:
+    return None if o is None else Neighbour(o.id, o.gap_m, o.speed_mps)
+
+
+def build_observation(view: EgoView, route: Route, params: ControllerParams, n_lanes: int) -> Observation:
+    """The controller's view of one step: sensing within range, SPaT within V2I range, V2V from equipped leads."""
+    lead = None
+    if view.lead is not None and view.lead.gap_m <= params.sensor_range_m:
+        o = view.lead
+        accel = o.accel_mps2 if (o.v2v and o.gap_m <= params.v2v_range_m) else None
+        lead = LeadVehicle(o.id, o.gap_m, o.speed_mps, accel)
+    stop = route.next_stop_sign(view.s_m - 0.5)
+    stop_ahead = StopSignAhead(stop.id, stop.position_m - view.s_m) if stop is not None else None
+    return Observation(
+        t_s=view.t_s,
+        s_m=view.s_m,
+        speed_mps=view.speed_mps,
+        accel_mps2=view.accel_mps2,
+        lane_index=view.lane_index,
+        n_lanes=n_lanes,
+        speed_limit_mps=float(route.speed_limit_mps(view.s_m)),
+        grade_rad=float(route.grade_rad(view.s_m)),
+        route_length_m=route.length_m,
+        lead=lead,
+        spat=_spat(view.signals, view.t_s, params.spat_range_m),
+        next_stop_sign=stop_ahead,
+        junction_clear=view.junction_clear,
+        left_leader=_neighbour(view.left_leader),
+        left_follower=_neighbour(view.left_follower),
+        right_leader=_neighbour(view.right_leader),
+        right_follower=_neighbour(view.right_follower),
+        lane_change_allowed_left=view.lane_index < n_lanes - 1,
+        lane_change_allowed_right=view.lane_index > 0,
+    )
+
+
+def build_controller(
+    case: Case, scenario: Scenario, route: Route, vehicle: VehicleParams, params: ControllerParams
+) -> HighLevelController:
+    """The high-level controller a case asks for."""
+    profile = eco_cruise_profile(scenario, route, vehicle, stop_at_signals=case.stop_at_all_signals)
+    stops: list[MandatoryStop] = [MandatoryStop(s.id, s.position_m, "stop_sign") for s in route.stop_signs]
+    if case.stop_at_all_signals:
+        stops += [MandatoryStop(s.id, s.position_m, "signal") for s in route.signals]
+    stops.append(MandatoryStop("end", route.length_m, "end"))
+    stops.sort(key=lambda x: x.position_m)
+    return HighLevelController(reference=profile, params=params, vehicle=vehicle, stops=tuple(stops))
+
+
+def _row(
+    view: EgoView,
+    route: Route,
+    mode: str,
+    a: float,
+    a_prev: float,
+    dt: float,
+    fuel_rate: float,
+    v_ref: float,
+    obs: Observation | None,
+    override: bool,
+) -> dict[str, Any]:
+    nan = math.nan
+    lead = view.lead
+    sig = view.signals[0] if view.signals else None
+    stop = route.next_stop_sign(view.s_m - 0.5)
+    return {
+        "t_s": round(view.t_s, 6),
+        "s_m": view.s_m,
+        "lane": view.lane_index,
+        "v_mps": view.speed_mps,
+        "a_mps2": a,
+        "jerk_mps3": (a - a_prev) / dt,
+        "mode": mode,
+        "v_ref_mps": v_ref,
+        "speed_limit_mps": float(route.speed_limit_mps(view.s_m)),
+        "grade_rad": float(route.grade_rad(view.s_m)),
+        "lead_id": lead.id if lead else "",
+        "gap_m": lead.gap_m if lead else nan,
+        "lead_speed_mps": lead.speed_mps if lead else nan,
+        "lead_accel_mps2": lead.accel_mps2 if lead else nan,
+        "signal_id": sig.signal_id if sig else "",
+        "signal_distance_m": sig.distance_m if sig else nan,
+        "signal_state": sig.state if sig else "",
+        "signal_time_to_switch_s": (sig.next_switch_s - view.t_s) if sig else nan,
+        "stop_sign_distance_m": (stop.position_m - view.s_m) if stop else nan,
+        "fuel_rate_g_s": fuel_rate,
+        "fuel_rate_hbefa_g_s": view.fuel_rate_hbefa_g_s if view.fuel_rate_hbefa_g_s is not None else nan,
+        "safety_override": override,
+    }
+
+
+def run_case(
+    scenario: Scenario,
+    case: Case,
+    *,
+    backend: str | Backend = "sumo",
+    seed: int | None = None,
+    no_traffic: bool = False,
+    gui: bool = False,
+    work_dir: Path | None = None,
+    fuel_model: str = DEFAULT_FUEL_MODEL,
+) -> RunResult:
+    """Run one case on one scenario and return its trace and summary."""
+    route = Route.from_scenario(scenario)
+    vehicle = vehicle_from_spec(scenario.vehicle.preset, dict(scenario.vehicle.model_extra or {}))
+    with_traffic = case.with_traffic and scenario.traffic is not None and not no_traffic
+    be = make_backend(backend) if isinstance(backend, str) else backend
+    if be.name == "kinematic" and with_traffic:
+        raise UsageError(
+            f"case {case.name!r} runs with traffic, which the kinematic backend does not simulate: "
+            "use --backend sumo or --no-traffic"
+        )
+    if be.name == "kinematic" and case.driver == "sumo":
+        raise UsageError(f"case {case.name!r} is driven by SUMO's own driver model: use --backend sumo")
+    run_seed = seed if seed is not None else (scenario.traffic.seed if scenario.traffic else 42)
+    spec = RunSpec(
+        scenario=scenario,
+        route=route,
+        vehicle=vehicle,
+        seed=run_seed,
+        with_traffic=with_traffic,
+        ego_driver=case.driver,
+        ego_car_follow_model=case.sumo_car_follow_model,
+        glosa=case.glosa,
+        gui=gui,
+        work_dir=work_dir,
+        max_time_s=scenario.ego.depart_s + MAX_WAIT_FOR_ENTRY_S + MAX_TRIP_S,
+    )
+    dt = spec.step_length_s
+    params = controller_params(scenario, vehicle, dt)
+    fuel: FuelModel = get_fuel_model(fuel_model, vehicle)
+    controller = build_controller(case, scenario, route, vehicle, params) if case.driver == "ecodrive" else None
+    trace = Trace()
+    collisions: set[tuple[str, str]] = set()
+    be.start(spec)
+    try:
+        a_prev = 0.0
+        t_enter: float | None = None
+        while True:
+            view = be.read()
+            for collider, victim, _kind in view.collisions:
+                collisions.add((collider, victim))
+            if view.arrived:
+                break
+            if not view.entered:
+                if t_enter is None and view.t_s > scenario.ego.depart_s + MAX_WAIT_FOR_ENTRY_S:
+                    raise SimulationError(f"the ego could not enter the network within {MAX_WAIT_FOR_ENTRY_S:g} s")
+                be.advance()
+                continue
+            if t_enter is None:
+                t_enter = view.t_s
+            if view.t_s - t_enter > MAX_TRIP_S:
+                raise SimulationError(
+                    f"the ego did not finish the route within {MAX_TRIP_S:g} s (stuck at s = {view.s_m:.1f} m)"
+                )
+            if view.s_m >= route.length_m - END_TOLERANCE_M and view.speed_mps < 0.1:
+                break
+            grade = float(route.grade_rad(view.s_m))
+            obs = None
+            override = False
+            if controller is not None:
+                obs = build_observation(view, route, params, route.lanes_per_direction)
+                cmd = controller.step(obs)
+                _, v_new, a = dynamics.step(vehicle, view.s_m, view.speed_mps, cmd.accel_mps2, grade, dt)
+                be.apply(EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction))
+                mode = cmd.mode
+                v_ref = cmd.info.get("v_ref_mps", math.nan)
+                override = bool(cmd.info.get("safety_override", 0.0))
+                v_mid = 0.5 * (view.speed_mps + v_new)
+            else:
+                be.apply(None)
+                a = view.accel_mps2
+                mode = "sumo-driver"
+                v_ref = math.nan
+                v_mid = view.speed_mps
+            rate = float(fuel.rate_g_s(v_mid, a, grade))
+            trace.append(_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
+            a_prev = a
+            be.advance()
+        departures = be.departures()
+    finally:
+        be.close()
+    summary = summarise(
+        trace=trace.to_pandas(),
+        route=route,
+        case=case.name,
+        scenario=scenario.name,
+        seed=run_seed,
+        backend=be.name,
+        collisions=collisions,
+        dt_s=dt,
+        has_hbefa=be.name == "sumo",
+        fuel_density_g_per_l=vehicle.fuel_density_g_per_l,
+    )
+    summary["case_number"] = case.number
+    summary["with_traffic"] = with_traffic
+    summary["fuel_model"] = fuel.name
+    log = list(controller.log) if controller is not None else []
+    summary["mode_changes"] = len(log)
+    return RunResult(summary=summary, trace=trace, mode_log=log, departures=departures)
+

@@ -1,12 +1,12 @@
 """V2X: vehicle-to-vehicle messages over a channel with latency and loss, and SPaT messages from signal views.
 
 The V2V channel stands for a DSRC / C-V2X link carrying SAE J2735 Basic Safety Messages (BSM) at 10 Hz: each
-vehicle broadcasts its speed and acceleration, a receiver gets the newest message whose latency has elapsed, and a
-message older than a timeout counts as lost. Loss is a Bernoulli draw per message from a seeded
+vehicle broadcasts its speed and acceleration, a receiver gets the newest message whose latency has elapsed,
+and a message older than a timeout counts as lost. Loss is a Bernoulli draw per message from a seeded
 :class:`numpy.random.Generator`, so runs are reproducible.
 
-SPaT (signal phase and timing) for the ego is built from the backend's ground truth by :func:`spat_from_views`,
-with optional faults (message loss, staleness) through :class:`SpatFaults`.
+SPaT (signal phase and timing) for the ego is built from the backend's ground truth by
+:func:`spat_from_views`, with optional faults (message loss, staleness) through :class:`SpatFaults`.
 """
 
 from __future__ import annotations
@@ -44,12 +44,13 @@ class V2VChannelParams:
     """Link quality of the V2V channel."""
 
     latency_s: float = 0.1
-    """End-to-end delay from generation to delivery: one BSM period at 10 Hz; measured DSRC latencies are a few ms to
-    ~100 ms (Bai, Stancil & Krishnan 2010), so 0.1 s is the conservative end [s]."""
+    """End-to-end delay from generation to delivery: one BSM period at 10 Hz. A message is generated, queued
+    and sent within one period, so 0.1 s bounds the delay of a working link from above [s]."""
     loss_probability: float = 0.0
     """Probability that one message is lost (independent draws) [-]."""
     timeout_s: float = 0.5
-    """A message older than this counts as lost: five missed BSMs at 10 Hz, the usual CACC link-loss criterion [s]."""
+    """A message older than this counts as lost: five missed BSMs at 10 Hz, the usual CACC link-loss criterion
+    [s]."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.latency_s) and self.latency_s >= 0):
@@ -61,10 +62,12 @@ class V2VChannelParams:
 
 
 class V2VChannel:
-    """A broadcast channel: :meth:`send` every message, :meth:`receive` the newest delivered one from a sender.
+    """A broadcast channel: :meth:`send` every message, :meth:`receive` the newest delivered one from a
+    sender.
 
-    Messages from one sender are delivered in order (a constant latency). The channel keeps, per sender, the messages
-    in flight and the newest delivered one; a delivered message whose age exceeds ``timeout_s`` is no longer returned.
+    Messages from one sender are delivered in order (a constant latency). The channel keeps, per sender, the
+    messages in flight and the newest delivered one; a delivered message whose age exceeds ``timeout_s`` is no
+    longer returned.
     """
 
     def __init__(self, params: V2VChannelParams | None = None, seed: int | np.random.Generator = 0) -> None:
@@ -79,7 +82,7 @@ class V2VChannel:
         """Messages dropped by the loss draw."""
 
     def reset(self) -> None:
-        """Forget every message (and restart the loss draws when the channel was built from an integer seed)."""
+        """Forget every message (and restart the loss draws if the channel was built from an integer seed)."""
         if not isinstance(self._seed, np.random.Generator):
             self._rng = np.random.default_rng(self._seed)
         self._in_flight.clear()
@@ -88,7 +91,8 @@ class V2VChannel:
         self.lost_count = 0
 
     def send(self, message: V2VMessage) -> bool:
-        """Broadcast a message; returns whether it survived the loss draw (it still arrives only after the latency)."""
+        """Broadcast a message; returns whether it survived the loss draw (it still arrives only after the
+        latency)."""
         self.sent_count += 1
         p = self.params.loss_probability
         if p > 0.0 and (p >= 1.0 or self._rng.random() < p):
@@ -98,8 +102,8 @@ class V2VChannel:
         return True
 
     def receive(self, sender_id: str, t_s: float) -> V2VMessage | None:
-        """The newest message from ``sender_id`` delivered by ``t_s``, or ``None`` if there is none younger than the
-        timeout."""
+        """The newest message from ``sender_id`` delivered by ``t_s``, or ``None`` if there is none younger
+        than the timeout."""
         queue = self._in_flight.get(sender_id)
         if queue:
             while queue and queue[0].t_s + self.params.latency_s <= t_s + _TIME_EPS_S:
@@ -113,8 +117,8 @@ class V2VChannel:
 def lead_from_view(lead: OtherVehicle, message: V2VMessage | None, t_s: float) -> LeadVehicle:
     """The controller's view of the lead: gap and speed from the ego's sensors, acceleration from V2V.
 
-    The acceleration is ``None`` when the lead has no V2V, when no fresh message was received, or when the message
-    is from another vehicle (the lead changed).
+    The acceleration is ``None`` when the lead has no V2V, when no fresh message was received, or when the
+    message is from another vehicle (the lead changed).
     """
     if not lead.v2v or message is None or message.sender_id != lead.id:
         return LeadVehicle(lead.id, lead.gap_m, lead.speed_mps, None, 0.0)
@@ -158,15 +162,17 @@ def spat_from_views(
 ) -> tuple[SpatMessage, ...]:
     """SPaT messages of the signals ahead within ``range_m``, nearest first.
 
-    For a fixed-time signal the earliest and the likely end of the current state are both its next switch. With
-    ``faults``, each message is dropped with ``faults.loss_probability`` (drawn from ``rng``, required then) and
-    describes the signal as it was ``faults.staleness_s`` ago (state and end time from the broadcast program; without
-    a program only the timestamp ages).
+    For a fixed-time signal the earliest and the likely end of the current state are both its next switch.
+    With ``faults``, each message is dropped with ``faults.loss_probability`` (drawn from ``rng``, required
+    then) and describes the signal as it was ``faults.staleness_s`` ago (state and end time from the broadcast
+    program; without a program only the timestamp ages).
     """
     loss = faults.loss_probability if faults is not None else 0.0
     staleness_s = faults.staleness_s if faults is not None else 0.0
     if loss > 0.0 and rng is None:
-        raise ValueError("spat_from_views: a seeded numpy Generator (rng) is required when loss_probability > 0")
+        raise ValueError(
+            "spat_from_views: a seeded numpy Generator (rng) is required when loss_probability > 0"
+        )
     ahead = sorted((v for v in views if 0.0 <= v.distance_m <= range_m), key=lambda v: v.distance_m)
     out: list[SpatMessage] = []
     for view in ahead:

@@ -1,9 +1,9 @@
 """A point-mass closed loop on a straight, flat, single-lane road, for the car-following tests.
 
-Scripted vehicles follow an acceleration script; controlled vehicles run a mode, the safety layer beneath it and
-:func:`ecodrive.vehicle.dynamics.step`. Every vehicle broadcasts (speed, realised acceleration) over one
-:class:`~ecodrive.v2x.V2VChannel` each step; a controlled vehicle's lead is the nearest vehicle ahead, sensed exactly
-(gap, speed) and with its acceleration as received over the channel.
+Scripted vehicles follow an acceleration script; controlled vehicles run a mode, the safety layer beneath it
+and :func:`ecodrive.vehicle.dynamics.step`. Every vehicle broadcasts (speed, realised acceleration) over one
+:class:`~ecodrive.v2x.V2VChannel` each step; a controlled vehicle's lead is the nearest vehicle ahead, sensed
+exactly (gap, speed) and with its acceleration as received over the channel.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ VEHICLE = VehicleParams()
 CONTROLLER = ControllerParams()
 DT_S = CONTROLLER.control_period_s
 SPEED_LIMIT_MPS = 25.0
-"""Speed limit of the test road (56 mph), above every lead's speed so that the lead is what limits the ego [m/s]."""
+"""Speed limit of the test road (56 mph), above every lead's speed so that the lead is what limits the ego
+[m/s]."""
 
 AccelScript = Callable[[float], float]
 """Commanded acceleration [m/s^2] as a function of the time since the vehicle appeared [s]."""
@@ -48,6 +49,8 @@ class Scripted:
     """Appear with its rear ``gap_m`` ahead of this vehicle's front."""
     gap_m: float = 0.0
     v2v: bool = True
+    v2v_until_s: float = math.inf
+    """It stops broadcasting at this time (a V2V outage) [s]."""
 
 
 @dataclass(frozen=True)
@@ -125,12 +128,22 @@ def simulate(
     ids = [v.id for v in scripted] + [c.id for c in controlled]
     nan = np.full(n + 1, np.nan)
     tracks = {
-        i: Track(nan.copy(), nan.copy(), nan.copy(), nan.copy(), np.zeros(n + 1, dtype=bool), [""] * (n + 1), [""] * (n + 1))
+        i: Track(
+            nan.copy(),
+            nan.copy(),
+            nan.copy(),
+            nan.copy(),
+            np.zeros(n + 1, dtype=bool),
+            [""] * (n + 1),
+            [""] * (n + 1),
+        )
         for i in ids
     }
     # state: id -> [s, v, a_prev]
     state: dict[str, list[float]] = {c.id: [c.s_m, c.speed_mps, 0.0] for c in controlled}
-    v2v = {c.id: True for c in controlled} | {v.id: v.v2v for v in scripted}
+    v2v_until = {c.id: math.inf for c in controlled} | {
+        v.id: v.v2v_until_s if v.v2v else -1.0 for v in scripted
+    }
     for c in controlled:
         c.mode.reset()
     t_appear: dict[str, float] = {}
@@ -144,12 +157,14 @@ def simulate(
         for i, (s, speed, a_prev) in state.items():
             tracks[i].s_m[k] = s
             tracks[i].speed_mps[k] = speed
-            if v2v[i]:
+            if t < v2v_until[i]:
                 chan.send(V2VMessage(i, t, speed, a_prev))
         # Leads from the state at t (before anyone moves).
         leads: dict[str, tuple[str, float] | None] = {}
         for i in state:
-            ahead = [(state[j][0] - length - state[i][0], j) for j in state if j != i and state[j][0] > state[i][0]]
+            ahead = [
+                (state[j][0] - length - state[i][0], j) for j in state if j != i and state[j][0] > state[i][0]
+            ]
             leads[i] = None if not ahead else (min(ahead)[1], min(ahead)[0])
             if leads[i] is not None:
                 tracks[i].gap_m[k] = leads[i][1]  # type: ignore[index]
@@ -179,7 +194,11 @@ def simulate(
             rec = c.mode.update(obs)
             if safety:
                 res = layer.apply(obs, rec.accel_mps2)
-                a_cmd, tracks[c.id].overridden[k], tracks[c.id].causes[k] = res.accel_mps2, res.overridden, res.cause
+                a_cmd, tracks[c.id].overridden[k], tracks[c.id].causes[k] = (
+                    res.accel_mps2,
+                    res.overridden,
+                    res.cause,
+                )
             else:
                 a_cmd = rec.accel_mps2
             tracks[c.id].reasons[k] = rec.reason
@@ -197,9 +216,9 @@ def simulate(
     return Result(np.arange(n + 1) * DT_S, tracks, chan)
 
 
-# ----------------------------------------------------------------------------------------------------------------
-# The lead-behaviour catalogue. Each returns the scripted vehicles for an ego "ego" starting at s = 0 at 20 m/s,
-# ``gap_m`` behind the first lead (its steady-following gap).
+# ----------------------------------------------------------------------------------------------------
+# The lead-behaviour catalogue. Each returns the scripted vehicles for an ego "ego" starting at s = 0 at 20
+# m/s, ``gap_m`` behind the first lead (its steady-following gap).
 
 EGO_SPEED_MPS = 20.0
 
@@ -223,8 +242,8 @@ def sinusoid(gap_m: float, amplitude_mps: float = 1.5, period_s: float = 5.0) ->
 
 
 def stop_and_go_accel(t: float) -> float:
-    """20 m/s; brake at 2 m/s^2 to a stop (t = 5-15 s), wait 10 s, accelerate at 1.5 m/s^2 back to 20 m/s; every
-    50 s."""
+    """20 m/s; brake at 2 m/s^2 to a stop (t = 5-15 s), wait 10 s, accelerate at 1.5 m/s^2 back to 20 m/s;
+    every 50 s."""
     u = t % 50.0
     if 5.0 <= u < 15.0:
         return -2.0
@@ -280,4 +299,40 @@ def follow(
     """One ego ("ego") running ``mode`` behind a catalogue behaviour, starting in steady following."""
     if gap_m is None:
         gap_m = mode.desired_gap_m(EGO_SPEED_MPS)  # type: ignore[attr-defined]
-    return simulate(CATALOGUE[behaviour](gap_m), [Controlled("ego", mode, EGO_SPEED_MPS, 0.0)], t_end_s, channel, seed)
+    return simulate(
+        CATALOGUE[behaviour](gap_m), [Controlled("ego", mode, EGO_SPEED_MPS, 0.0)], t_end_s, channel, seed
+    )
+
+
+def platoon(modes: Sequence[Mode], leader_accel: AccelScript, t_end_s: float) -> Result:
+    """A scripted leader "v0" at 20 m/s and one follower "v1".."vN" per mode, each at its steady-following
+    gap."""
+    s = 0.0
+    scripted = [Scripted("v0", leader_accel, EGO_SPEED_MPS, s_m=s)]
+    controlled = []
+    for i, mode in enumerate(modes, start=1):
+        s -= mode.desired_gap_m(EGO_SPEED_MPS) + VEHICLE.length_m  # type: ignore[attr-defined]
+        controlled.append(Controlled(f"v{i}", mode, EGO_SPEED_MPS, s))
+    return simulate(scripted, controlled, t_end_s)
+
+
+def observation(
+    speed_mps: float = 20.0,
+    lead: LeadVehicle | None = None,
+    t_s: float = 0.0,
+    **kw: object,
+) -> Observation:
+    """A hand-made observation on a two-lane road (ego in the right lane unless ``lane_index`` is given)."""
+    base: dict[str, object] = {
+        "t_s": t_s,
+        "s_m": 100.0,
+        "speed_mps": speed_mps,
+        "accel_mps2": 0.0,
+        "lane_index": 0,
+        "n_lanes": 2,
+        "speed_limit_mps": SPEED_LIMIT_MPS,
+        "lead": lead,
+        "lane_change_allowed_left": True,
+    }
+    base.update(kw)
+    return Observation(**base)  # type: ignore[arg-type]

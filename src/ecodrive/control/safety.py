@@ -1,9 +1,10 @@
 """The safety layer beneath every mode: it never lets the ego close below a safe distance to the lead.
 
-Criterion (Gipps 1981, "A behavioural car-following model for computer simulation", Transp. Res. B 15; the same
-worst case as RSS, Shalev-Shwartz et al. 2017): the ego must always be able to stop behind the lead with a margin of
-``standstill_margin_m`` even if the lead brakes at ``lead_brake_decel_mps2`` from now on, the ego reacting only after
-``reaction_time_s`` and then braking at its own limit ``b`` (``VehicleParams.max_brake_decel_mps2``). The safe gap is
+Criterion (Gipps 1981, "A behavioural car-following model for computer simulation", Transp. Res. B 15; the
+same worst case as RSS, Shalev-Shwartz et al. 2017): the ego must always be able to stop behind the lead with
+a margin of ``standstill_margin_m`` even if the lead brakes at ``lead_brake_decel_mps2`` from now on, the ego
+reacting only after ``reaction_time_s`` and then braking at its own limit ``b``
+(``VehicleParams.max_brake_decel_mps2``). The safe gap is
 
     d_safe(v, v_lead) = d0 + v tau + v^2 / (2 b) - v_lead^2 / (2 b_lead)
 
@@ -11,9 +12,10 @@ and the largest admissible speed at the end of the next control period ``dt`` so
 
     (v + v') dt / 2 + v' tau + v'^2 / (2 b) = gap + v_lead^2 / (2 b_lead) - d0.
 
-The mode's acceleration passes unchanged when it keeps the end-of-period speed at or below that bound; otherwise it
-is replaced by ``(v' - v) / dt``, never below ``-b``. If the bound holds at one step, braking at ``b`` keeps it at
-the next (Gipps' argument), so the ego never hits a lead that brakes no harder than ``b_lead``.
+The mode's acceleration passes unchanged when it keeps the end-of-period speed at or below that bound;
+otherwise it is replaced by ``(v' - v) / dt``, never below ``-b``. If the bound holds at one step, braking at
+``b`` keeps it at the next (Gipps' argument), so the ego never hits a lead that brakes no harder than
+``b_lead``.
 """
 
 from __future__ import annotations
@@ -35,13 +37,13 @@ class SafetyParams:
     """Assumptions of the safe-distance criterion."""
 
     reaction_time_s: float | None = None
-    """Delay before the ego's braking takes effect; ``None`` = one control period (the command computed now applies
-    over the next period) [s]."""
+    """Delay before the ego's braking takes effect; ``None`` = one control period (the command computed now
+    applies over the next period) [s]."""
     standstill_margin_m: float = 2.0
     """Gap left when both have stopped [m]."""
     lead_brake_decel_mps2: float | None = None
-    """Hardest braking assumed of the lead (positive); ``None`` = the ego's own limit, i.e. a lead of the same class
-    on the same road surface [m/s^2]."""
+    """Hardest braking assumed of the lead (positive); ``None`` = the ego's own limit, i.e. a lead of the same
+    class on the same road surface [m/s^2]."""
 
     def __post_init__(self) -> None:
         if self.reaction_time_s is not None and not self.reaction_time_s >= 0:
@@ -76,11 +78,15 @@ def safe_gap_m(
     lead_brake_decel_mps2: float,
     standstill_margin_m: float,
 ) -> float:
-    """d0 + v tau + v^2 / (2 b) - v_lead^2 / (2 b_lead): the gap needed to stop behind a lead braking at b_lead [m]."""
+    """d0 + v tau + v^2 / (2 b) - v_lead^2 / (2 b_lead): the gap needed to stop behind a lead braking at
+    b_lead [m]."""
     v = max(0.0, speed_mps)
     vl = max(0.0, lead_speed_mps)
-    return standstill_margin_m + v * reaction_time_s + v * v / (2.0 * brake_decel_mps2) - vl * vl / (
-        2.0 * lead_brake_decel_mps2
+    return (
+        standstill_margin_m
+        + v * reaction_time_s
+        + v * v / (2.0 * brake_decel_mps2)
+        - vl * vl / (2.0 * lead_brake_decel_mps2)
     )
 
 
@@ -94,8 +100,9 @@ def max_safe_speed_mps(
     lead_brake_decel_mps2: float,
     standstill_margin_m: float,
 ) -> float:
-    """Largest speed at the end of the next period from which the ego can still stop behind the lead's worst-case
-    stopping point with the margin (may be below the speed reachable by braking at the limit) [m/s]."""
+    """Largest speed at the end of the next period from which the ego can still stop behind the lead's
+    worst-case stopping point with the margin (may be below the speed reachable by braking at the limit)
+    [m/s]."""
     vl = max(0.0, lead_speed_mps)
     room = gap_m + vl * vl / (2.0 * lead_brake_decel_mps2) - standstill_margin_m
     # v'^2 / (2 b) + v' (dt / 2 + tau) + (v dt / 2 - room) = 0
@@ -109,7 +116,7 @@ def max_safe_speed_mps(
 
 
 class SafetyLayer:
-    """Clamp a mode's acceleration so that the ego can always stop behind its lead (see the module docstring)."""
+    """Clamp a mode's acceleration so that the ego can always stop behind its lead (module docstring)."""
 
     def __init__(
         self, controller: ControllerParams, vehicle: VehicleParams, params: SafetyParams | None = None
@@ -167,7 +174,8 @@ class SafetyLayer:
             self.params.standstill_margin_m,
         )
         a_max = (v_max - obs.speed_mps) / dt
-        # A proposal that stops the car within the period is always admissible (the speed cannot go below zero).
+        # A proposal that stops the car within the period is always admissible (the speed cannot go below
+        # zero).
         if proposed_accel_mps2 <= a_max or obs.speed_mps + proposed_accel_mps2 * dt <= 0.0:
             return SafetyResult(proposed_accel_mps2, False, "", d_safe, proposed_accel_mps2)
         return SafetyResult(max(-b, a_max), True, "gap_below_safe_distance", d_safe, proposed_accel_mps2)

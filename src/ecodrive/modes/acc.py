@@ -1,8 +1,9 @@
 """Adaptive Cruise Control (ACC): car following from the ego's own sensors (gap and relative speed), no V2V.
 
-Constant-time-gap spacing policy: the desired gap is ``d0 + h v`` and the control law is linear in the gap error
-``e = gap - (d0 + h v)`` and the relative speed ``v_lead - v`` (Milanes & Shladover 2014, "Modeling cooperative and
-autonomous adaptive cruise control dynamic responses using experimental data", Transp. Res. C 48, eq. 1)::
+Constant-time-gap spacing policy: the desired gap is ``d0 + h v`` and the control law is linear in the gap
+error ``e = gap - (d0 + h v)`` and the relative speed ``v_lead - v`` (Milanes & Shladover 2014, "Modeling
+cooperative and autonomous adaptive cruise control dynamic responses using experimental data", Transp. Res. C
+48)::
 
     a_follow = k_gap e + k_speed (v_lead - v)        (k_speed_closing when e < 0 and v_lead < v)
     a_cruise = k_cruise (v_set - v)
@@ -27,21 +28,23 @@ class AccParams:
     """Constant-time-gap ACC (gains of Milanes & Shladover 2014 for gap regulation)."""
 
     time_gap_s: float = 1.5
-    """Time gap h: production ACCs offer settings of about 1.1-2.2 s (those of the PATH field tests, Nowakowski et
-    al. 2010); 1.5 s is a middle setting [s]."""
+    """Time gap h: production ACCs offer settings of about 1.1-2.2 s (those of the PATH field tests,
+    Nowakowski et al. 2010); 1.5 s is a middle setting [s]."""
     standstill_gap_m: float = 4.0
     """Gap d0 kept at standstill, added to h v: 3-5 m is usual for ACC stop-and-go [m]."""
     gap_gain_per_s2: float = 0.23
-    """k_gap on the gap error: 0.23 s^-2, identified on a production ACC by Milanes & Shladover (2014) [1/s^2]."""
+    """k_gap on the gap error: 0.23 s^-2, identified on a production ACC by Milanes & Shladover (2014)
+    [1/s^2]."""
     speed_gain_per_s: float = 0.07
     """k_speed on the relative speed: 0.07 s^-1 (Milanes & Shladover 2014) [1/s]."""
     closing_speed_gain_per_s: float = 0.5
-    """k_speed while closer than desired and closing: the light 0.07 s^-1 leaves the response underdamped (zeta ~0.4
-    at h = 1.5 s) and late when the lead brakes, so the law switches to a firmer gain, as Xiao, Wang & van Arem
-    (2017, TRR 2623) do with their separate collision-avoidance regime; 0.5 s^-1 makes zeta ~1 [1/s]."""
+    """k_speed while closer than desired and closing: the light 0.07 s^-1 leaves the response underdamped
+    (zeta ~0.4 at h = 1.5 s) and late when the lead brakes, so the law switches to a firmer gain, as Xiao,
+    Wang & van Arem (2017, TRR 2623) do with their separate collision-avoidance regime; 0.5 s^-1 makes zeta
+    ~0.9 [1/s]."""
     cruise_gain_per_s: float = 0.4
-    """k_cruise of the speed-control regime (no lead, or a lead far ahead): 0.4 s^-1 as in Xiao et al. (2017) and
-    SUMO's ACC model [1/s]."""
+    """k_cruise of the speed-control regime (no lead, or a lead far ahead): 0.4 s^-1 as in Xiao et al. (2017)
+    and SUMO's ACC model [1/s]."""
 
     def __post_init__(self) -> None:
         for name in ("time_gap_s", "gap_gain_per_s2", "cruise_gain_per_s"):
@@ -58,7 +61,8 @@ def desired_gap_m(speed_mps: float, time_gap_s: float, standstill_gap_m: float) 
 
 
 def set_speed_mps(obs: Observation, reference: SpeedReference | None) -> float:
-    """Cruise set speed: the Eco-Cruise reference at the ego's position (never above the limit), else the limit."""
+    """Cruise set speed: the Eco-Cruise reference at the ego's position (never above the limit), else the
+    limit."""
     if reference is None:
         return obs.speed_limit_mps
     return min(reference.speed_at(obs.s_m), obs.speed_limit_mps)
@@ -77,7 +81,9 @@ def follow_accel_mps2(
     closing_speed_gain_per_s: float,
 ) -> float:
     """Gap-regulation law k_gap e + k_speed dv, with the closing gain when e < 0 and dv < 0 [m/s^2]."""
-    k_speed = closing_speed_gain_per_s if (gap_error_m < 0.0 and relative_speed_mps < 0.0) else speed_gain_per_s
+    k_speed = (
+        closing_speed_gain_per_s if (gap_error_m < 0.0 and relative_speed_mps < 0.0) else speed_gain_per_s
+    )
     return gap_gain_per_s2 * gap_error_m + k_speed * relative_speed_mps
 
 
@@ -125,7 +131,11 @@ class AccMode:
         p = self.params
         e = lead.gap_m - self.desired_gap_m(obs.speed_mps)
         return follow_accel_mps2(
-            e, lead.speed_mps - obs.speed_mps, p.gap_gain_per_s2, p.speed_gain_per_s, p.closing_speed_gain_per_s
+            e,
+            lead.speed_mps - obs.speed_mps,
+            p.gap_gain_per_s2,
+            p.speed_gain_per_s,
+            p.closing_speed_gain_per_s,
         )
 
     def update(self, obs: Observation) -> Recommendation:
@@ -136,4 +146,6 @@ class AccMode:
             return recommendation(obs, clamp_comfort(a, self.controller), self.controller, False, "no lead")
         a_follow = self.follow_accel_mps2(obs, obs.lead)
         reason = "following lead (ACC)" if a_follow < a else "lead far: cruise speed"
-        return recommendation(obs, clamp_comfort(min(a, a_follow), self.controller), self.controller, True, reason)
+        return recommendation(
+            obs, clamp_comfort(min(a, a_follow), self.controller), self.controller, True, reason
+        )

@@ -1,18 +1,25 @@
-"""Cooperative ACC (CACC): ACC plus feed-forward of the lead's acceleration received over V2V, at a shorter time gap.
+"""Cooperative ACC (CACC): ACC plus feed-forward of the lead's acceleration received over V2V, at a shorter
+time gap.
 
 Law (constant time gap, gap error ``e = gap - (d0 + h v)``)::
 
     a_follow = k_gap e + k_speed (v_lead - v) + k_ff a_lead
 
-With a full feed-forward (k_ff = 1) the ideal loop's transfer from the lead's speed to the ego's,
-(k_ff s^2 + k_speed s + k_gap) / (s^2 + (k_gap h + k_speed) s + k_gap), never exceeds 1 in magnitude: the platoon
-is string stable for any h > 0 (Ploeg et al. 2011, "Design and experimental evaluation of cooperative adaptive cruise
-control", ITSC); the channel's latency is what sets the shortest usable time gap.
+String stability: the transfer from the lead's speed to the ego's is
 
-When the V2V acceleration is missing or older than ``max_v2v_age_s``, the feed-forward stops and a cooperation weight
-``w`` ramps from 1 to 0 over ``fallback_ramp_s``: time gap, standstill gap and gains move linearly from CACC's to
-ACC's, so the ego drops back to the ACC's longer gap smoothly instead of braking at once; ``w`` ramps back up over
-``recovery_ramp_s`` once fresh messages return.
+    G(s) = e^{-tau s} N(s) / (s^2 + e^{-tau s} ((k_gap h + k_speed) s + k_gap)),
+    N(s) = k_ff e^{-theta s} s^2 + k_speed s + k_gap
+
+with theta the age of the V2V acceleration and tau ~ half a control period (zero-order hold). Without delays
+and with k_ff = 1, |G(jw)| <= 1 at every frequency for any h > 0; the delays make a full feed-forward amplify
+fast accelerations slightly (|G| = 1.15 at 0.7 Hz for theta = 0.2 s), hence k_ff = 0.8, for which |G| <= 1
+everywhere (a platoon damps every perturbation; cf. Ploeg et al. 2011, "Design and experimental evaluation of
+cooperative adaptive cruise control", ITSC, on the delay/time-gap trade-off).
+
+When the V2V acceleration is missing or older than ``max_v2v_age_s``, the feed-forward stops and a cooperation
+weight ``w`` ramps from 1 to 0 over ``fallback_ramp_s``: time gap, standstill gap and gains move linearly from
+CACC's to ACC's, so the ego drops back to the ACC's longer gap smoothly instead of braking at once; ``w``
+ramps back up over ``recovery_ramp_s`` once fresh messages return.
 """
 
 from __future__ import annotations
@@ -39,8 +46,8 @@ class CaccParams:
     """CACC gains, time gap and V2V fallback."""
 
     time_gap_s: float = 0.9
-    """Time gap h with V2V: 0.6-1.1 s in field CACC (Milanes et al. 2014, IEEE T-ITS 15(1); drivers chose 0.6-1.1 s
-    in Nowakowski et al. 2010); 0.9 s leaves margin for the 0.1 s channel latency [s]."""
+    """Time gap h with V2V: 0.6-1.1 s in field CACC (Milanes et al. 2014, IEEE T-ITS 15(1); drivers chose
+    0.6-1.1 s in Nowakowski et al. 2010); 0.9 s leaves margin for the 0.1 s channel latency [s]."""
     standstill_gap_m: float = 3.0
     """Gap d0 kept at standstill [m]."""
     gap_gain_per_s2: float = 0.45
@@ -50,16 +57,19 @@ class CaccParams:
     """k_speed on the relative speed: with k_gap h it makes the gap-error damping zeta = (k_gap h + k_speed) /
     (2 sqrt(k_gap)) ~ 0.75, so gap errors settle in ~10 s without overshooting much [1/s]."""
     closing_speed_gain_per_s: float = 0.6
-    """k_speed while closer than desired and closing (the same: the CACC loop is already well damped) [1/s]."""
-    feedforward_gain: float = 1.0
-    """k_ff on the lead's V2V acceleration: 1 cancels the lead's acceleration in the gap-error dynamics [-]."""
+    """k_speed while closer than desired and closing (the same: the CACC loop is well damped) [1/s]."""
+    feedforward_gain: float = 0.8
+    """k_ff on the lead's V2V acceleration. The acceleration arrives theta ~ 0.2 s late (0.1 s latency, and it
+    is the lead's realised acceleration over the period before sending) and the command is held over one
+    period: with k_ff = 1, |G(jw)| then peaks at 1.15 near 0.7 Hz (accelerations amplified along a platoon);
+    0.8 keeps |G| <= 1 at every frequency for h = 0.9-1.1 s (see the module docstring) [-]."""
     cruise_gain_per_s: float = 0.4
     """k_cruise of the speed-control regime (as ACC) [1/s]."""
     max_v2v_age_s: float = 0.5
     """A V2V acceleration older than this is stale: the same five missed BSMs as the channel's timeout [s]."""
     fallback_ramp_s: float = 4.0
-    """Time to move from CACC's to ACC's time gap after V2V is lost: at 20 m/s the desired gap grows by 12 m, i.e.
-    3 m/s of relative speed, a gentle drop back [s]."""
+    """Time to move from CACC's to ACC's time gap after V2V is lost: at 20 m/s the desired gap grows by 13 m,
+    about 3 m/s of relative speed, a gentle drop back [s]."""
     recovery_ramp_s: float = 4.0
     """Time to move back to CACC's time gap once V2V returns [s]."""
     acc: AccParams = field(default_factory=AccParams)
@@ -126,9 +136,11 @@ class CaccMode:
 
     def _update_weight(self, obs: Observation, lead: LeadVehicle, v2v_ok: bool) -> None:
         """Ramp the weight up with fresh V2V, down without. The weight carries over to a new lead, whose first
-        message gets ``max_v2v_age_s`` to arrive before the ramp down starts; a lead without V2V is then joined at a
-        gap that widens smoothly."""
-        dt = self.controller.control_period_s if self._last_t_s is None else max(0.0, obs.t_s - self._last_t_s)
+        message gets ``max_v2v_age_s`` to arrive before the ramp down starts; a lead without V2V is then
+        joined at a gap that widens smoothly."""
+        dt = (
+            self.controller.control_period_s if self._last_t_s is None else max(0.0, obs.t_s - self._last_t_s)
+        )
         self._last_t_s = obs.t_s
         p = self.params
         if lead.id != self._lead_id:
@@ -178,7 +190,9 @@ class CaccMode:
         lead = obs.lead
         if lead is None:
             self._last_t_s = obs.t_s
-            return recommendation(obs, clamp_comfort(a_cruise, self.controller), self.controller, False, "no lead")
+            return recommendation(
+                obs, clamp_comfort(a_cruise, self.controller), self.controller, False, "no lead"
+            )
         a_lead = v2v_accel_mps2(lead, p.max_v2v_age_s)
         self._update_weight(obs, lead, a_lead is not None)
         a_follow = self._follow_accel_mps2(obs, lead, a_lead)

@@ -1,22 +1,25 @@
 """Eco-CACC: CACC that absorbs the lead's high-frequency speed perturbations instead of copying them.
 
-The paper's Eco-CACC "was modeled with a filter to attenuate the acceleration of the lead vehicle" (sec. 5) and
-follows an erratic leader "without responding to its high frequency accelerations". Two changes to the CACC law
-``a = k_gap e + k_speed (v_lead - v) + k_ff a_lead`` do that:
+The paper's Eco-CACC "was modeled with a filter to attenuate the acceleration of the lead vehicle" (sec. 5)
+and follows an erratic leader "without responding to its high frequency accelerations". Two changes to the
+CACC law ``a = k_gap e + k_speed (v_lead - v) + k_ff a_lead`` do that:
 
-- the feed-forward uses the lead's V2V acceleration through a low-pass Butterworth filter (cut-off ``cutoff_hz``);
-- a spacing band: the feedback ``k_gap e + k_speed dv = k_gap (e + T dv)``, with ``T = k_speed / k_gap``, acts on
-  the gap error predicted ``T`` seconds ahead; Eco-CACC applies it through a dead zone of half-width ``band`` on that
-  predicted error, i.e. ``k_gap dz(e + T dv, band)`` with ``dz(x, b) = sign(x) max(|x| - b, 0)``.
+- the feed-forward uses the lead's V2V acceleration through a low-pass Butterworth filter (cut-off
+  ``cutoff_hz``);
+- a spacing band: the feedback ``k_gap e + k_speed dv = k_gap (e + T dv)``, with ``T = k_speed / k_gap``, acts
+  on the gap error predicted ``T`` seconds ahead; Eco-CACC applies it through a dead zone of half-width
+  ``band`` on that predicted error, i.e. ``k_gap dz(e + T dv, band)`` with ``dz(x, b) = sign(x) max(|x| - b,
+  0)``.
 
-While the predicted gap stays within ``band`` of the desired gap the ego only follows the lead's filtered (slow)
-acceleration and otherwise holds its speed; beyond the band it is regulated as in CACC, continuously at the band's
-edge. A perturbation of amplitude A [m/s] at angular frequency w moves the gap by A / w, so the predicted error swings
-by A sqrt(1 / w^2 + T^2): 2.3 m for +-1.5 m/s at 0.2 Hz, inside the 3 m band at 20 m/s. A sustained braking of the
-lead leaves the band within about a second (once dv reaches band / T), so the ego brakes nearly as early as CACC.
+While the predicted gap stays within ``band`` of the desired gap the ego only follows the lead's filtered
+(slow) acceleration and otherwise holds its speed; beyond the band it is regulated as in CACC, continuously at
+the band's edge. A perturbation of amplitude A [m/s] at angular frequency w moves the gap by A / w, so the
+predicted error swings by A sqrt(1 / w^2 + T^2): 2.3 m for +-1.5 m/s at 0.2 Hz, inside the 2.5 m band at 20
+m/s. A sustained braking of the lead leaves the band within about a second (once dv reaches band / T), so the
+ego brakes nearly as early as CACC.
 
-Filtering must not slow the reaction to a real stop: when the raw time to collision (gap over closing speed) falls
-below ``guard_ttc_s``, the plain CACC law takes over whenever it brakes harder.
+Filtering must not slow the reaction to a real stop: when the raw time to collision (gap over closing speed)
+falls below ``guard_ttc_s``, the plain CACC law takes over whenever it brakes harder.
 """
 
 from __future__ import annotations
@@ -33,7 +36,8 @@ from ecodrive.vehicle.params import VehicleParams
 class LowPassFilter:
     """Discrete Butterworth low-pass of order 1 or 2 (bilinear transform pre-warped at the cut-off).
 
-    Unit gain at DC; -3 dB at ``cutoff_hz``; above it the gain falls by 20 (order 1) or 40 (order 2) dB per decade.
+    Unit gain at DC; -3 dB at ``cutoff_hz``; above it the gain falls by 20 (order 1) or 40 (order 2) dB per
+    decade.
     """
 
     def __init__(self, cutoff_hz: float, dt_s: float, order: int = 2) -> None:
@@ -94,18 +98,24 @@ def dead_zone(x: float, band: float) -> float:
 class EcoCaccParams:
     """Eco-CACC: the CACC it builds on, the lead-acceleration filter and the spacing band."""
 
-    cacc: CaccParams = field(default_factory=CaccParams)
-    """Time gap, gains and V2V fallback (as CACC)."""
+    cacc: CaccParams = field(default_factory=lambda: CaccParams(time_gap_s=1.1))
+    """Gains and V2V fallback as CACC, at the top of the CACC time-gap range (1.1 s): the filtered
+    feed-forward lags a sustained braking by 1 / (2 pi f_c) = 1.6 s, and behind a lead braking at the comfort
+    limit the lost gap cannot be won back within that limit; the extra 0.2 s pays for it (with 0.9 s the
+    safety layer has to brake harder at the end of a -2 m/s^2 stop from 20 m/s)."""
     cutoff_hz: float = 0.1
-    """Cut-off of the lead-acceleration filter: the oscillations of an erratic lead have periods of 2-10 s (0.1-0.5
-    Hz); slower changes pass. With order 2 a 0.2 Hz perturbation is attenuated 4x, a 0.5 Hz one 25x [Hz]."""
-    filter_order: int = 2
-    """Order of the Butterworth filter (1 or 2); 2 attenuates more above the cut-off for a similar lag [-]."""
-    band_standstill_m: float = 1.0
-    """Half-width of the spacing band at standstill [m]."""
+    """Cut-off of the lead-acceleration filter: the oscillations of an erratic lead have periods of 2-10 s
+    (0.1-0.5 Hz); slower changes pass. First order: -3 dB at 0.1 Hz, a 0.2 Hz perturbation x0.45, 0.5 Hz x0.2
+    [Hz]."""
+    filter_order: int = 1
+    """Order of the Butterworth filter (1 or 2). Order 2 attenuates more above the cut-off but lags a
+    sustained change by sqrt(2) / (2 pi f_c) = 2.25 s instead of 1.6 s [-]."""
+    band_standstill_m: float = 0.5
+    """Half-width of the spacing band at standstill: 0.5 m keeps the stopped gap (d0 = 3 m) above the safety
+    layer's 2 m margin [m]."""
     band_time_gap_s: float = 0.1
-    """Growth of the band's half-width with speed: 1 m + 0.1 s x 20 m/s = 3 m at 20 m/s, enough for a +-1.5 m/s
-    perturbation at 0.2 Hz (predicted-gap swing 2.3 m) while never letting the gap fall below ~0.75 s [s]."""
+    """Growth of the band's half-width with speed: 0.5 m + 0.1 s x 20 m/s = 2.5 m at 20 m/s, just enough for a
+    +-1.5 m/s perturbation at 0.2 Hz (predicted-gap swing 2.3 m) [s]."""
     guard_ttc_s: float = 4.0
     """Below this raw time to collision the plain CACC law takes over when it brakes harder: 4 s is the usual
     critical-TTC threshold of collision warning studies (van der Horst & Hogema 1993) [s]."""
@@ -134,7 +144,9 @@ class EcoCaccMode(CaccMode):
     ) -> None:
         self.eco = params if params is not None else EcoCaccParams()
         super().__init__(controller, vehicle, self.eco.cacc, reference)
-        self._accel_filter = LowPassFilter(self.eco.cutoff_hz, controller.control_period_s, self.eco.filter_order)
+        self._accel_filter = LowPassFilter(
+            self.eco.cutoff_hz, controller.control_period_s, self.eco.filter_order
+        )
         self._prev_lead: tuple[float, float] | None = None
 
     def reset(self) -> None:
@@ -157,8 +169,8 @@ class EcoCaccMode(CaccMode):
         return self._accel_filter.value
 
     def _filter_lead_accel(self, obs: Observation, lead: LeadVehicle, a_lead_mps2: float | None) -> float:
-        """Feed the filter: the V2V acceleration, else the finite difference of the sensed speed (keeps its state
-        meaningful through a V2V outage; only V2V values reach the feed-forward)."""
+        """Feed the filter: the V2V acceleration, else the finite difference of the sensed speed (keeps its
+        state meaningful through a V2V outage; only V2V values reach the feed-forward)."""
         if a_lead_mps2 is not None:
             a_in = a_lead_mps2
         elif self._prev_lead is not None and obs.t_s > self._prev_lead[0]:

@@ -1,17 +1,18 @@
-"""Lane Change: gap acceptance on the adjacent lanes, and the mode that carries a change out at Eco-Cruise speed.
+"""Lane Change: gap acceptance on the adjacent lanes, and the mode that carries a change out at Eco-Cruise
+speed.
 
-Gap acceptance uses the safe longitudinal distance of RSS (Shalev-Shwartz, Shammah & Shashua 2017, "On a formal
-model of safe and scalable self-driving cars", Def. 1): a rear car with response time ``rho`` that may still
-accelerate at ``a_acc`` during it, then brakes at no less than ``b_rear``, stays behind a front car braking at up to
-``b_front`` if the gap is at least
+Gap acceptance uses the safe longitudinal distance of RSS (Shalev-Shwartz, Shammah & Shashua 2017, "On a
+formal model of safe and scalable self-driving cars", Def. 1): a rear car with response time ``rho`` that may
+still accelerate at ``a_acc`` during it, then brakes at no less than ``b_rear``, stays behind a front car
+braking at up to ``b_front`` if the gap is at least
 
     d_min = [v_r rho + a_acc rho^2 / 2 + (v_r + rho a_acc)^2 / (2 b_rear) - v_f^2 / (2 b_front)]_+ + margin.
 
-It is checked twice on the target lane: ego behind the new leader (the ego's response time), and the new follower
-behind the ego (a human's response time). A change is *safe* when the lane exists and both gaps hold; it is
-*preferable* when the target lane lets the ego drive closer to its Eco-Cruise speed: the expected speed there (the
-reference, capped by a target-lane leader within ``lookahead_m``) beats the current lane's by ``min_speed_gain_mps``,
-or merely matches it when the current lead is erratic.
+It is checked twice on the target lane: ego behind the new leader (the ego's response time), and the new
+follower behind the ego (a human's response time). A change is *safe* when the lane exists and both gaps hold;
+it is *preferable* when the target lane lets the ego drive closer to its Eco-Cruise speed: the expected speed
+there (the reference, capped by a target-lane leader within ``lookahead_m``) beats the current lane's by
+``min_speed_gain_mps``, or merely matches it when the current lead is erratic.
 
 How the controller uses it::
 
@@ -22,10 +23,10 @@ How the controller uses it::
     Command(accel_mps2=safety.apply(obs, rec.accel_mps2).accel_mps2, mode=lane_mode.name,
             lane_change=lane_mode.requested_lane_change)
 
-``requested_lane_change`` is +1 (left) or -1 (right) while the change is under way and its gaps still hold, and 0
-once the ego is in the target lane (``state == "done"``), or when the change was abandoned (``state == "aborted"``:
-the target gap closed before the ego moved over, or ``max_duration_s`` passed); the controller then returns to its
-normal modes.
+``requested_lane_change`` is +1 (left) or -1 (right) while the change is under way and its gaps still hold,
+and 0 once the ego is in the target lane (``state == "done"``), or when the change was abandoned (``state ==
+"aborted"``: the target gap closed before the ego moved over, or ``max_duration_s`` passed); the controller
+then returns to its normal modes.
 """
 
 from __future__ import annotations
@@ -55,23 +56,23 @@ class GapAcceptanceParams:
     """RSS assumptions for the target-lane gaps, and what makes a change worth it."""
 
     ego_response_time_s: float = 0.3
-    """Response time of the automated ego (sensing, decision and brake build-up: three control periods) [s]."""
+    """Response time of the automated ego (sensing, decision, brake build-up: three control periods) [s]."""
     other_response_time_s: float = 1.0
-    """Response time of the new follower, a human driver: alerted drivers brake after 0.7-1.5 s (Green 2000, "How
-    long does it take to stop?") [s]."""
+    """Response time of the new follower, a human driver: alerted drivers brake after 0.7-1.5 s (Green 2000,
+    "How long does it take to stop?") [s]."""
     response_accel_mps2: float = 1.5
     """Acceleration the rear car may still apply during its response time (the comfort limit) [m/s^2]."""
     rear_brake_decel_mps2: float = 6.0
     """Braking the rear car is assumed to apply at least: a firm stop, short of the 8 m/s^2 limit [m/s^2]."""
     front_brake_decel_mps2: float = 8.0
-    """Hardest braking assumed of the front car: the vehicle limit on dry asphalt (RSS's worst case) [m/s^2]."""
+    """Hardest braking assumed of the front car: the vehicle limit on dry asphalt (RSS worst case) [m/s^2]."""
     margin_m: float = 2.0
     """Gap left at standstill, as the safety layer's [m]."""
     lookahead_m: float = 100.0
     """A target-lane leader farther than this does not limit the speed expected there [m]."""
     min_speed_gain_mps: float = 2.0
-    """A change must promise at least this much speed (unless escaping an erratic lead): lane changes cost fuel and
-    disturb the target lane [m/s]."""
+    """A change must promise at least this much speed (unless escaping an erratic lead): lane changes cost
+    fuel and disturb the target lane [m/s]."""
 
     def __post_init__(self) -> None:
         for name in ("rear_brake_decel_mps2", "front_brake_decel_mps2", "lookahead_m"):
@@ -144,7 +145,9 @@ class LaneChangeDecision:
     reason: str
 
 
-def _expected_speed_mps(v_ref: float, leader_gap_m: float | None, leader_speed_mps: float, lookahead_m: float) -> float:
+def _expected_speed_mps(
+    v_ref: float, leader_gap_m: float | None, leader_speed_mps: float, lookahead_m: float
+) -> float:
     if leader_gap_m is None or leader_gap_m > lookahead_m:
         return v_ref
     return min(v_ref, leader_speed_mps)
@@ -187,18 +190,25 @@ def assess_gap(
             p.margin_m,
         )
     expected = _expected_speed_mps(
-        v_ref, None if leader is None else leader.gap_m, 0.0 if leader is None else leader.speed_mps, p.lookahead_m
+        v_ref,
+        None if leader is None else leader.gap_m,
+        0.0 if leader is None else leader.speed_mps,
+        p.lookahead_m,
     )
     side = "left" if direction > 0 else "right"
     if not exists:
-        return GapAssessment(direction, False, False, lead_gap, lead_req, fol_gap, fol_req, expected, f"no {side} lane")
+        return GapAssessment(
+            direction, False, False, lead_gap, lead_req, fol_gap, fol_req, expected, f"no {side} lane"
+        )
     if lead_gap < lead_req:
         reason = f"{side} leader too close ({lead_gap:.1f} m < {lead_req:.1f} m)"
         return GapAssessment(direction, True, False, lead_gap, lead_req, fol_gap, fol_req, expected, reason)
     if fol_gap < fol_req:
         reason = f"{side} follower too close ({fol_gap:.1f} m < {fol_req:.1f} m)"
         return GapAssessment(direction, True, False, lead_gap, lead_req, fol_gap, fol_req, expected, reason)
-    return GapAssessment(direction, True, True, lead_gap, lead_req, fol_gap, fol_req, expected, f"{side} gap safe")
+    return GapAssessment(
+        direction, True, True, lead_gap, lead_req, fol_gap, fol_req, expected, f"{side} gap safe"
+    )
 
 
 def decide_lane_change(
@@ -219,9 +229,9 @@ def decide_lane_change(
     need = 0.0 if leader_erratic else p.min_speed_gain_mps
     best: GapAssessment | None = None
     for side in (left, right):
-        if side.safe and side.expected_speed_mps - current >= need - 1e-9:
-            if best is None or side.expected_speed_mps > best.expected_speed_mps + 1e-9:
-                best = side
+        worth_it = side.safe and side.expected_speed_mps - current >= need - 1e-9
+        if worth_it and (best is None or side.expected_speed_mps > best.expected_speed_mps + 1e-9):
+            best = side
     if best is None:
         reasons = "; ".join(
             s.reason if not s.safe else f"{'left' if s.direction > 0 else 'right'} lane not faster"
@@ -242,7 +252,8 @@ class LaneChangeParams:
     follow: AccParams = field(default_factory=AccParams)
     """ACC law kept behind the current lead and the target-lane leader while changing."""
     max_duration_s: float = 10.0
-    """Give up if the ego is not in the target lane by then: a lane change takes 3-8 s (Toledo & Zohar 2007) [s]."""
+    """Give up if the ego is not in the target lane by then: a lane change takes 3-8 s (Toledo & Zohar 2007)
+    [s]."""
 
     def __post_init__(self) -> None:
         if not self.max_duration_s > 0:
@@ -250,7 +261,7 @@ class LaneChangeParams:
 
 
 class LaneChangeMode:
-    """Carry out a commanded lane change while returning to the Eco-Cruise speed (see the module docstring)."""
+    """Carry out a commanded lane change while returning to the Eco-Cruise speed (module docstring)."""
 
     name = "lane_change"
 
@@ -308,7 +319,8 @@ class LaneChangeMode:
             self.reason = reason
 
     def _accel_mps2(self, obs: Observation) -> float:
-        """Towards the Eco-Cruise speed, no faster than the ACC law allows behind the current and target leaders."""
+        """Towards the Eco-Cruise speed, no faster than the ACC law allows behind the current and target
+        leaders."""
         f = self.params.follow
         v = obs.speed_mps
         a = cruise_accel_mps2(v, set_speed_mps(obs, self.reference), f.cruise_gain_per_s)
@@ -322,7 +334,10 @@ class LaneChangeMode:
         for gap, speed in gaps_speeds:
             e = gap - desired_gap_m(v, f.time_gap_s, f.standstill_gap_m)
             a = min(
-                a, follow_accel_mps2(e, speed - v, f.gap_gain_per_s2, f.speed_gain_per_s, f.closing_speed_gain_per_s)
+                a,
+                follow_accel_mps2(
+                    e, speed - v, f.gap_gain_per_s2, f.speed_gain_per_s, f.closing_speed_gain_per_s
+                ),
             )
         return clamp_comfort(a, self.controller)
 
@@ -334,7 +349,10 @@ class LaneChangeMode:
             elif obs.lane_index != self._from_lane:
                 self._state, self.reason = "aborted", f"lane {obs.lane_index} is neither origin nor target"
             elif obs.t_s - self._start_t_s > self.params.max_duration_s:
-                self._state, self.reason = "aborted", f"not in the target lane after {self.params.max_duration_s:g} s"
+                self._state, self.reason = (
+                    "aborted",
+                    f"not in the target lane after {self.params.max_duration_s:g} s",
+                )
             else:
                 gap = assess_gap(obs, self._direction, self.params.gap, set_speed_mps(obs, self.reference))
                 if not gap.safe:

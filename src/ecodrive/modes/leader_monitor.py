@@ -1,12 +1,14 @@
-"""Leader monitor: is the vehicle ahead an erratic driver, or too slow? (the triggers of Eco-CACC and Lane Change).
+"""Leader monitor: is the vehicle ahead an erratic driver, or too slow? (the triggers of Eco-CACC and Lane
+Change).
 
-Erratic: the standard deviation of the lead's acceleration over a sliding window exceeds a threshold (with
-hysteresis). The acceleration comes from V2V when the message is fresh, else from the finite difference of the
-sensed lead speed. The standard deviation (not the RMS) is used so that a lead braking steadily for a stop is not
-called erratic; only fluctuation counts.
+Erratic: the RMS, over a sliding window, of the fast part of the lead's acceleration (the acceleration minus
+its first-order low-pass at ``fast_cutoff_hz``, i.e. what Eco-CACC's filter removes) exceeds a threshold, with
+hysteresis. Removing the slow part first means that a lead braking steadily to a stop, or accelerating away
+from one, is not erratic; only fluctuation counts. The acceleration comes from V2V when the message is fresh,
+else from the finite difference of the sensed lead speed.
 
-Slow: the lead, close enough to constrain the ego, drives well below the reference speed (Eco-Cruise or the limit)
-without interruption for a while.
+Slow: the lead, close enough to constrain the ego, drives well below the reference speed (Eco-Cruise or the
+limit) without interruption for a while.
 
 The monitor is a pure stateful object: :meth:`LeaderMonitor.update` once per control step, read the result.
 """
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 
 from ecodrive.control.observation import Observation
 from ecodrive.modes.base import ControllerParams
+from ecodrive.modes.eco_cacc import LowPassFilter
 
 
 @dataclass(frozen=True)
@@ -26,13 +29,16 @@ class LeaderMonitorParams:
     """Thresholds of the erratic and slow-leader tests."""
 
     window_s: float = 10.0
-    """Sliding window of the acceleration statistics: two to five periods of the 0.2-0.5 Hz oscillations that mark an
-    erratic driver [s]."""
-    erratic_accel_std_mps2: float = 1.0
-    """Erratic above this standard deviation of the lead's acceleration: calm following fluctuates by a few tenths of
-    m/s^2, while 1 m/s^2 means braking and accelerating continually at half the comfort limits (a +-1.4 m/s^2
-    sinusoid); a steady -2 m/s^2 stop lasting 7 s of the 10 s window gives 0.92, below it [m/s^2]."""
-    calm_accel_std_mps2: float = 0.6
+    """Sliding window of the RMS: two to five periods of the 0.2-0.5 Hz oscillations that mark an erratic
+    driver [s]."""
+    fast_cutoff_hz: float = 0.1
+    """The acceleration's slow part (removed before the RMS) is its first-order low-pass at this cut-off: the
+    same 0.1 Hz as Eco-CACC's filter [Hz]."""
+    erratic_accel_rms_mps2: float = 1.0
+    """Erratic above this RMS of the fast acceleration: a +-1.6 m/s^2 oscillation at 0.2 Hz (a +-1.3 m/s speed
+    swing every 5 s) reaches it; calm following fluctuates by a few tenths of m/s^2; a stop-and-go lead
+    switching between -2, 0 and +1.5 m/s^2 stays near 0.6 [m/s^2]."""
+    calm_accel_rms_mps2: float = 0.6
     """Hysteresis: an erratic lead counts as calm again below this [m/s^2]."""
     min_samples_fraction: float = 0.8
     """Fraction of the window that must be observed (same lead) before the lead can be judged erratic [-]."""
@@ -48,11 +54,18 @@ class LeaderMonitorParams:
     """A V2V acceleration older than this is not used (the finite difference of the sensed speed is) [s]."""
 
     def __post_init__(self) -> None:
-        for name in ("window_s", "erratic_accel_std_mps2", "slow_duration_s", "slow_max_gap_m", "max_v2v_age_s"):
+        for name in (
+            "window_s",
+            "fast_cutoff_hz",
+            "erratic_accel_rms_mps2",
+            "slow_duration_s",
+            "slow_max_gap_m",
+            "max_v2v_age_s",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
-        if not 0 <= self.calm_accel_std_mps2 <= self.erratic_accel_std_mps2:
-            raise ValueError("calm_accel_std_mps2 must be in [0, erratic_accel_std_mps2]")
+        if not 0 <= self.calm_accel_rms_mps2 <= self.erratic_accel_rms_mps2:
+            raise ValueError("calm_accel_rms_mps2 must be in [0, erratic_accel_rms_mps2]")
         if not 0 < self.min_samples_fraction <= 1:
             raise ValueError(f"min_samples_fraction must be in (0, 1], got {self.min_samples_fraction!r}")
         if not 0 < self.slow_speed_fraction <= 1:
@@ -69,8 +82,8 @@ class LeaderAssessment:
     """The lead's acceleration fluctuates beyond the threshold."""
     slow: bool
     """The lead has been well below the reference speed for ``slow_duration_s``."""
-    accel_std_mps2: float
-    """Standard deviation of the lead's acceleration over the window (nan until enough samples) [m/s^2]."""
+    fast_accel_rms_mps2: float
+    """RMS of the fast part of the lead's acceleration over the window (nan until enough samples) [m/s^2]."""
     slow_for_s: float
     """How long the lead has been slow without interruption [s]."""
 
@@ -83,7 +96,8 @@ class LeaderMonitor:
         self.params = params if params is not None else LeaderMonitorParams()
         n = max(2, round(self.params.window_s / controller.control_period_s))
         self._window_len = n
-        self._accels: deque[float] = deque(maxlen=n)
+        self._fast: deque[float] = deque(maxlen=n)
+        self._slow = LowPassFilter(self.params.fast_cutoff_hz, controller.control_period_s, order=1)
         self._lead_id: str | None = None
         self._prev: tuple[float, float] | None = None
         self._erratic = False
@@ -97,21 +111,22 @@ class LeaderMonitor:
         self.last = LeaderAssessment(None, False, False, math.nan, 0.0)
 
     def _forget(self, lead_id: str | None) -> None:
-        self._accels.clear()
+        self._fast.clear()
+        self._slow.initialised = False
         self._lead_id = lead_id
         self._prev = None
         self._erratic = False
         self._slow_since_s = None
 
-    def _accel_std(self) -> float:
-        n = len(self._accels)
+    def _fast_rms(self) -> float:
+        n = len(self._fast)
         if n < max(2, math.ceil(self.params.min_samples_fraction * self._window_len)):
             return math.nan
-        mean = sum(self._accels) / n
-        return math.sqrt(sum((a - mean) ** 2 for a in self._accels) / n)
+        return math.sqrt(sum(a * a for a in self._fast) / n)
 
     def update(self, obs: Observation, reference_speed_mps: float | None = None) -> LeaderAssessment:
-        """Add this step's observation of the lead and judge it; ``reference_speed_mps`` defaults to the limit."""
+        """Add this step's observation of the lead and judge it; ``reference_speed_mps`` defaults to the
+        limit."""
         p = self.params
         lead = obs.lead
         if lead is None:
@@ -127,12 +142,14 @@ class LeaderMonitor:
             accel = (lead.speed_mps - self._prev[1]) / (obs.t_s - self._prev[0])
         self._prev = (obs.t_s, lead.speed_mps)
         if accel is not None and math.isfinite(accel):
-            self._accels.append(accel)
-        std = self._accel_std()
-        if not math.isnan(std):
-            if std > p.erratic_accel_std_mps2:
+            if not self._slow.initialised:
+                self._slow.reset(accel)
+            self._fast.append(accel - self._slow.update(accel))
+        rms = self._fast_rms()
+        if not math.isnan(rms):
+            if rms > p.erratic_accel_rms_mps2:
                 self._erratic = True
-            elif std < p.calm_accel_std_mps2:
+            elif rms < p.calm_accel_rms_mps2:
                 self._erratic = False
 
         v_ref = obs.speed_limit_mps if reference_speed_mps is None else reference_speed_mps
@@ -146,5 +163,5 @@ class LeaderMonitor:
         elif self._slow_since_s is None:
             self._slow_since_s = obs.t_s
         slow_for = 0.0 if self._slow_since_s is None else obs.t_s - self._slow_since_s
-        self.last = LeaderAssessment(lead.id, self._erratic, slow_for >= p.slow_duration_s, std, slow_for)
+        self.last = LeaderAssessment(lead.id, self._erratic, slow_for >= p.slow_duration_s, rms, slow_for)
         return self.last

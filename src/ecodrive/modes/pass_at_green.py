@@ -1,20 +1,26 @@
-"""Pass-at-Green (PaG): pass the next traffic light in green by accelerating, keeping the speed, or decelerating.
+"""Pass-at-Green (PaG): pass the next traffic light in green by accelerating, keeping the speed, or
+decelerating.
 
-From the distance to the stop line, the SPaT message, the ego's speed and acceleration, the comfort limits and the
-speed limit, PaG finds the cruise speeds ``v_c`` for which a jerk-limited speed change to ``v_c`` (then a hold)
-brings the ego's front to the line inside a green window with margins, and picks one (paper, sections 2 and 3.2):
+From the distance to the stop line, the SPaT message, the ego's speed and acceleration, the comfort limits and
+the speed limit, PaG finds the cruise speeds ``v_c`` for which a jerk-limited speed change to ``v_c`` (then a
+hold) brings the ego's front to the line inside a green window with margins, and picks one (paper, sections 2
+and 3.2):
 
-- the arrival time ``T(v_c)`` decreases with ``v_c``, so each green window gives an interval of speeds, found by
+- the arrival time ``T(v_c)`` decreases with ``v_c``, so each green window gives an interval of speeds, found
+by
   bisection; the speeds lie between ``min_pass_speed_mps`` and the speed limit;
-- if keeping the current speed arrives in green, PaG keeps it (the paper's "keeping its speed constant" state);
-- otherwise it evaluates a few candidates per window with the fuel model and a time weight, over a common distance
-  that includes the return to the reference speed after the line with the Transition State (eq. 17-20), and takes
-  the cheapest. A later, slower arrival therefore wins only if it saves more fuel than the time it costs;
+- if keeping the current speed arrives in green, PaG keeps it (the paper's "keeping its speed constant"
+state);
+- otherwise it evaluates a few candidates per window with the fuel model and a time weight, over a common
+distance
+  that includes the return to the reference speed after the line with the Transition State (eq. 17-20), and
+  takes the cheapest. A later, slower arrival therefore wins only if it saves more fuel than the time it
+  costs;
 - on yellow it passes only if the ego's rear clears the line before the yellow ends, with a margin.
 
-The chosen profile is followed with a small feedback; PaG plans again when the tracking error grows or the SPaT
-timing moves the planned arrival out of the green, and reports itself inactive when no pass is feasible (the
-controller then uses Eco-Approach).
+The chosen profile is followed with a small feedback; PaG plans again when the tracking error grows or the
+SPaT timing moves the planned arrival out of the green, and reports itself inactive when no pass is feasible
+(the controller then uses Eco-Approach).
 """
 
 from __future__ import annotations
@@ -38,6 +44,7 @@ from ecodrive.modes.profiles import (
     stop_distance_m,
 )
 from ecodrive.modes.transition import transition_accel_mps2, transition_duration_s, transition_speed_mps
+from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.dynamics import accel_limits_mps2
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
@@ -52,21 +59,23 @@ class PassAtGreenParams:
     """Margins, candidate set and cost of Pass-at-Green."""
 
     green_start_margin_s: float = 1.0
-    """A planned arrival is at least this long after the green starts: covers SPaT timing jitter and the tracking
-    error, and never asks the ego to be at the line at the very instant red ends [s]."""
+    """A planned arrival is at least this long after the green starts: covers SPaT timing jitter and the
+    tracking error, and never asks the ego to be at the line at the very instant red ends [s]."""
     green_end_margin_s: float = 2.0
-    """A planned arrival is at least this long before the green ends, so the ego crosses well before the yellow
-    (half the 4 s yellow of a 35-45 mph approach, ITE practice) [s]."""
+    """A planned arrival is at least this long before the green ends, so the ego crosses well before the
+    yellow (half the 4 s yellow of a 35-45 mph approach, ITE practice) [s]."""
     keep_margin_s: float = 0.5
-    """A running plan is kept while its arrival stays this far inside the green (or clears the yellow): the gap to
-    the planning margins is the hysteresis that avoids re-planning at every small change [s]."""
+    """A running plan is kept while its arrival stays this far inside the green (or clears the yellow): the
+    gap to the planning margins is the hysteresis that avoids re-planning at every small change [s]."""
     yellow_clear_margin_s: float = 1.0
-    """On yellow the ego passes only if its rear crosses the line at least this long before the yellow ends [s]."""
+    """On yellow the ego passes only if its rear crosses the line at least this long before the yellow ends
+    [s]."""
     min_pass_speed_mps: float = 5.0
-    """Lowest cruise speed PaG plans to pass with (~11 mph); slower arrivals are Eco-Approach's glide [m/s]."""
-    time_weight_g_per_s: float = 0.25
-    """Price of time in the cost: the Eco-Cruise DP's default value, so the modes and the DP trade fuel against
-    time alike [g/s]."""
+    """Lowest cruise speed PaG plans to pass with (~11 mph); slower arrivals are Eco-Approach's glide
+    [m/s]."""
+    time_weight_g_per_s: float = DEFAULT_TIME_WEIGHT_G_PER_S
+    """Price of time in the cost: the Eco-Cruise DP's default, so the modes and the DP trade fuel against time
+    alike (pass the scenario's value when it differs) [g/s]."""
     candidates_per_window: int = 7
     """Cruise speeds evaluated per feasible green window (evenly spaced over its speed interval)."""
     max_windows: int = 3
@@ -102,13 +111,14 @@ class PassCandidate:
     """Fuel plus the time weight times the time over the common evaluation distance [g]."""
 
 
-# ---- SPaT ---------------------------------------------------------------------------------------------------------
+# ---- SPaT
+# ---------------------------------------------------------------------------------------------------------
 def green_windows(msg: SpatMessage, t_s: float, n_windows: int, assumed_green_s: float) -> list[Window]:
     """The next ``n_windows`` green intervals (start, end) of a SPaT message, in absolute time [s].
 
-    With a broadcast fixed-time program the windows come from the program (the current green keeps its true start,
-    possibly in the past). Without one: the current green (start unknown, ``-inf``) ends at ``min_end_time_s`` (the
-    earliest it can end); after
+    With a broadcast fixed-time program the windows come from the program (the current green keeps its true
+    start, possibly in the past). Without one: the current green (start unknown, ``-inf``) ends at
+    ``min_end_time_s`` (the earliest it can end); after
     a red, green starts at ``likely_end_time_s`` (no earlier than ``min_end_time_s``) and is assumed to last
     ``assumed_green_s``; on yellow the next green is unknown.
     """
@@ -138,9 +148,11 @@ def yellow_end_s(msg: SpatMessage, window: Window) -> float | None:
     return None
 
 
-def solve_decreasing(fn: Callable[[float], float], target: float, lo: float, hi: float, iters: int = 40) -> float:
-    """For ``fn`` non-increasing on [lo, hi] with ``fn(lo) >= target >= fn(hi)``: the largest ``x`` found by bisection
-    with ``fn(x) >= target``."""
+def solve_decreasing(
+    fn: Callable[[float], float], target: float, lo: float, hi: float, iters: int = 40
+) -> float:
+    """For ``fn`` non-increasing on [lo, hi] with ``fn(lo) >= target >= fn(hi)``: the largest ``x`` found by
+    bisection with ``fn(x) >= target``."""
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
         if fn(mid) >= target:
@@ -150,8 +162,11 @@ def solve_decreasing(fn: Callable[[float], float], target: float, lo: float, hi:
     return lo
 
 
-# ---- planning -----------------------------------------------------------------------------------------------------
-def accel_limit_mps2(params: ControllerParams, vehicle: VehicleParams, speed_mps: float, grade_rad: float) -> float:
+# ---- planning
+# -----------------------------------------------------------------------------------------------------
+def accel_limit_mps2(
+    params: ControllerParams, vehicle: VehicleParams, speed_mps: float, grade_rad: float
+) -> float:
     """Planning acceleration limit: the comfort limit, or less where the powertrain cannot give it [m/s^2]."""
     a_max = float(accel_limits_mps2(vehicle, max(speed_mps, 0.1), grade_rad)[1])
     return max(min(params.comfort_accel_mps2, 0.9 * a_max), 0.1)
@@ -173,7 +188,7 @@ def _transition_cost(
     duration = transition_duration_s(v_line, v_after)
     if duration <= 1e-9:
         return 0.0, 0.0, 0.0
-    n = max(int(math.ceil(duration / dt_s)), 1)
+    n = max(math.ceil(duration / dt_s), 1)
     edges = np.linspace(0.0, duration, n + 1)
     mid = 0.5 * (edges[:-1] + edges[1:])
     v = np.array([transition_speed_mps(v_line, v_after, t) for t in mid])
@@ -198,8 +213,8 @@ def pass_candidates(
     accel_max_mps2: float | None = None,
     grade_rad: float = 0.0,
 ) -> list[PassCandidate]:
-    """Every evaluated feasible pass: per window, evenly spaced cruise speeds over the window's speed interval (and
-    the keep speed where it lies inside), each priced over the same distance past the line."""
+    """Every evaluated feasible pass: per window, evenly spaced cruise speeds over the window's speed interval
+    (and the keep speed where it lies inside), each priced over the same distance past the line."""
     a_up = params.comfort_accel_mps2 if accel_max_mps2 is None else accel_max_mps2
     v_keep = max(settle_speed_mps(speed_mps, accel_mps2, params.jerk_limit_mps3), 0.0)
     v_min, v_max = pag.min_pass_speed_mps, speed_limit_mps
@@ -289,12 +304,15 @@ def can_clear_yellow(
     params: ControllerParams,
     margin_s: float,
 ) -> bool:
-    """Whether, keeping its speed, the ego's rear passes the stop line at least ``margin_s`` before the yellow ends."""
+    """Whether, keeping its speed, the ego's rear passes the stop line at least ``margin_s`` before the yellow
+    ends."""
     prof = keep_profile(speed_mps, accel_mps2, params)
     return t_s + prof.time_at_distance(distance_m + vehicle_length_m) <= yellow_end_s - margin_s
 
 
-def can_stop_comfortably(distance_m: float, speed_mps: float, accel_mps2: float, params: ControllerParams) -> bool:
+def can_stop_comfortably(
+    distance_m: float, speed_mps: float, accel_mps2: float, params: ControllerParams
+) -> bool:
     """Whether a jerk-limited stop within the comfort deceleration ends before the stop line."""
     d = stop_distance_m(speed_mps, accel_mps2, params.comfort_decel_mps2, params.jerk_limit_mps3)
     return d <= distance_m
@@ -319,8 +337,9 @@ def plan_pass(
     """The pass PaG commits to, or ``None`` if the ego cannot pass in green.
 
     In order: keep the speed if that arrives in a green window with the margins; else, if the ego cannot stop
-    comfortably before the line and, keeping its speed, its rear clears the line ``yellow_clear_margin_s`` before
-    the current (or imminent) yellow ends, keep the speed through the yellow; else the cheapest candidate.
+    comfortably before the line and, keeping its speed, its rear clears the line ``yellow_clear_margin_s``
+    before the current (or imminent) yellow ends, keep the speed through the yellow; else the cheapest
+    candidate.
     """
     windows = green_windows(msg, t_s, pag.max_windows, pag.assumed_green_s)
     cands = pass_candidates(
@@ -354,7 +373,9 @@ def plan_pass(
     ):
         prof = keep_profile(speed_mps, accel_mps2, params)
         t_line = prof.time_at_distance(distance_m)
-        fuel, cost = profile_cost_g(prof, fuel_model, t_line, pag.time_weight_g_per_s, grade_rad, pag.cost_dt_s)
+        fuel, cost = profile_cost_g(
+            prof, fuel_model, t_line, pag.time_weight_g_per_s, grade_rad, pag.cost_dt_s
+        )
         window = windows[0] if msg.state == "G" and windows else (t_s, msg.min_end_time_s)
         return PassCandidate("keep", prof.end_speed_mps, t_s + t_line, window, prof, fuel, cost)
     return best
@@ -367,8 +388,9 @@ def arrival_acceptable(
     t_s: float,
     pag: PassAtGreenParams,
 ) -> bool:
-    """Whether a running plan's arrival still suits the latest SPaT: inside a green by ``keep_margin_s``, or, near
-    the end of the green or on yellow, with the rear clearing the line ``yellow_clear_margin_s`` before red."""
+    """Whether a running plan's arrival still suits the latest SPaT: inside a green by ``keep_margin_s``, or,
+    near the end of the green or on yellow, with the rear clearing the line ``yellow_clear_margin_s`` before
+    red."""
     if msg.state == "Y":
         return rear_clear_s <= msg.min_end_time_s - pag.yellow_clear_margin_s
     for w in green_windows(msg, t_s, pag.max_windows, pag.assumed_green_s):
@@ -382,9 +404,11 @@ def arrival_acceptable(
     return False
 
 
-# ---- the mode -----------------------------------------------------------------------------------------------------
+# ---- the mode
+# -----------------------------------------------------------------------------------------------------
 class PassAtGreen:
-    """The Pass-at-Green mode: active while a pass in green of the nearest signal in SPaT range is feasible."""
+    """The Pass-at-Green mode: active while a pass in green of the nearest signal in SPaT range is
+    feasible."""
 
     name = "pass-at-green"
 
@@ -410,6 +434,8 @@ class PassAtGreen:
         self._tracker: PlanTracker | None = None
         self._d0_m = 0.0
         self._last_fail_s: float | None = None
+        self.plans_made = 0
+        """Plans committed to since the last reset (a measure of re-planning)."""
 
     @property
     def plan(self) -> PassCandidate | None:
@@ -422,8 +448,8 @@ class PassAtGreen:
         return Recommendation(obs.speed_mps, 0.0, active=False, reason=reason)
 
     def _after_speed(self, obs: Observation, distance_m: float) -> float:
-        """Speed to return to after the line: the reference there, else the current speed (at least the minimum
-        pass speed), never above the limit [m/s]."""
+        """Speed to return to after the line: the reference there, else the current speed (at least the
+        minimum pass speed), never above the limit [m/s]."""
         if self.reference is not None:
             v = float(self.reference.speed_at(obs.s_m + distance_m + 1.0))
         else:
@@ -442,7 +468,8 @@ class PassAtGreen:
         return arrival_acceptable(arrival, rear, msg, obs.t_s, self.pag)
 
     def update(self, obs: Observation) -> Recommendation:
-        """Follow the pass plan for the nearest signal, planning it when needed; inactive if no pass is feasible."""
+        """Follow the pass plan for the nearest signal, planning it when needed; inactive if no pass is
+        feasible."""
         msg = obs.spat[0] if obs.spat else None
         if msg is None or msg.distance_m <= 0.0:
             self._signal_id = None
@@ -454,7 +481,10 @@ class PassAtGreen:
             self._tracker = None
             self._last_fail_s = None
         if self._tracker is None:
-            if self._last_fail_s is not None and obs.t_s - self._last_fail_s < self.pag.recheck_period_s - 1e-9:
+            if (
+                self._last_fail_s is not None
+                and obs.t_s - self._last_fail_s < self.pag.recheck_period_s - 1e-9
+            ):
                 return self._inactive(obs, "no feasible pass")
             plan = plan_pass(
                 msg.distance_m,
@@ -468,7 +498,9 @@ class PassAtGreen:
                 self.fuel_model,
                 self._after_speed(obs, msg.distance_m),
                 vehicle_length_m=self.vehicle.length_m,
-                accel_max_mps2=accel_limit_mps2(self.params, self.vehicle, obs.speed_limit_mps, obs.grade_rad),
+                accel_max_mps2=accel_limit_mps2(
+                    self.params, self.vehicle, obs.speed_limit_mps, obs.grade_rad
+                ),
                 grade_rad=obs.grade_rad,
             )
             if plan is None:
@@ -476,14 +508,21 @@ class PassAtGreen:
                 return self._inactive(obs, "no feasible pass")
             self._last_fail_s = None
             self._plan = plan
+            self.plans_made += 1
             self._tracker = PlanTracker(plan.profile, obs.t_s, 0.0)
             self._d0_m = msg.distance_m
         assert self._plan is not None and self._tracker is not None
         v, a = self._tracker.command(
-            obs.t_s, self._d0_m - msg.distance_m, obs.speed_mps, self.params.control_period_s, self.pag.tracking
+            obs.t_s,
+            self._d0_m - msg.distance_m,
+            obs.speed_mps,
+            self.params.control_period_s,
+            self.pag.tracking,
         )
         a = min(max(a, -self.params.comfort_decel_mps2), self.params.comfort_accel_mps2)
         p = self._plan
         return Recommendation(
-            v, a, reason=f"{p.option} to {p.target_speed_mps:.1f} m/s, at the line at t = {p.arrival_time_s:.1f} s"
+            v,
+            a,
+            reason=f"{p.option} to {p.target_speed_mps:.1f} m/s, at the line at t = {p.arrival_time_s:.1f} s",
         )

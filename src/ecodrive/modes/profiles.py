@@ -1,19 +1,22 @@
 """Jerk-limited speed profiles: phases of constant jerk from a start state, evaluated in closed form.
 
 A :class:`JerkProfile` starts at time 0 and distance 0 with a speed and an acceleration, and is a sequence of
-phases of constant jerk. Within a phase the acceleration is linear, the speed quadratic and the distance cubic in
-time, so every quantity is exact (no integration error). After the last phase the profile holds its final speed.
+phases of constant jerk. Within a phase the acceleration is linear, the speed quadratic and the distance cubic
+in time, so every quantity is exact (no integration error). After the last phase the profile holds its final
+speed.
 
 The builders make the shapes the V2I modes need:
 
-- :func:`speed_change` - from ``(v0, a0)`` to a speed ``v1`` with zero acceleration at the end: the acceleration
+- :func:`speed_change` - from ``(v0, a0)`` to a speed ``v1`` with zero acceleration at the end: the
+acceleration
   ramps at the jerk limit to a peak (at most the comfort limit), holds, and ramps back to zero (an "S-curve");
-- :func:`cruise_then_stop` - a speed change to a cruise speed, a hold, then a stop at a given peak deceleration,
+- :func:`cruise_then_stop` - a speed change to a cruise speed, a hold, then a stop at a given peak
+deceleration,
   ending at rest exactly at a given distance;
 - :func:`stop_at` - the gentlest jerk-limited stop that ends exactly at a given distance.
 
-:func:`profile_cost_g` prices a profile with a fuel model and a time weight, and :class:`PlanTracker` turns a planned
-profile into a per-step acceleration command with a small feedback on the tracking error.
+:func:`profile_cost_g` prices a profile with a fuel model and a time weight, and :class:`PlanTracker` turns a
+planned profile into a per-step acceleration command with a small feedback on the tracking error.
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ Phase = tuple[float, float]
 
 @dataclass(frozen=True)
 class JerkProfile:
-    """A speed profile made of constant-jerk phases, from ``(t, s) = (0, 0)``; it holds its final speed afterwards."""
+    """A speed profile made of constant-jerk phases, from ``(t, s) = (0, 0)``; it holds its final speed
+    afterwards."""
 
     v0_mps: float
     """Speed at the start [m/s]."""
@@ -65,7 +69,8 @@ class JerkProfile:
         object.__setattr__(self, "v_knots_mps", tuple(v))
         object.__setattr__(self, "a_knots_mps2", tuple(a))
 
-    # ---- properties -------------------------------------------------------------------------------------------
+    # ---- properties
+    # -------------------------------------------------------------------------------------------
     @property
     def duration_s(self) -> float:
         """Duration of the phases (the hold after them not counted) [s]."""
@@ -102,7 +107,8 @@ class JerkProfile:
                 vals.append(self.v_knots_mps[k] + a * tau + j * tau * tau / 2)
         return min(vals)
 
-    # ---- evaluation -------------------------------------------------------------------------------------------
+    # ---- evaluation
+    # -------------------------------------------------------------------------------------------
     def _phase_index(self, t_s: float) -> int:
         t = self.t_knots_s
         lo, hi = 0, len(self.phases)
@@ -173,13 +179,15 @@ class JerkProfile:
             return math.inf
         return self.t_knots_s[-1] + (s_m - sk[-1]) / v_end
 
-    # ---- composition ------------------------------------------------------------------------------------------
+    # ---- composition
+    # ------------------------------------------------------------------------------------------
     def then(self, phases: list[Phase] | tuple[Phase, ...]) -> JerkProfile:
         """This profile followed by more phases."""
         return JerkProfile(self.v0_mps, self.a0_mps2, (*self.phases, *phases))
 
     def until(self, t_s: float) -> JerkProfile:
-        """This profile cut at time ``t_s`` (a hold at the end speed is added if ``t_s`` is past the phases)."""
+        """This profile cut at time ``t_s`` (a hold at the end speed is added if ``t_s`` is past the
+        phases)."""
         out: list[Phase] = []
         left = t_s
         for dur, j in self.phases:
@@ -216,21 +224,38 @@ def _solve_cubic_time(ds: float, v: float, a: float, j: float, dur: float) -> fl
     return t
 
 
-# ---- builders ---------------------------------------------------------------------------------------------------
+# ---- builders
+# ---------------------------------------------------------------------------------------------------
 def settle_speed_mps(v0_mps: float, a0_mps2: float, jerk_mps3: float) -> float:
     """Speed reached by ramping the acceleration from ``a0`` to zero at the jerk limit [m/s]."""
     return v0_mps + a0_mps2 * abs(a0_mps2) / (2.0 * jerk_mps3)
 
 
+def feasible_start_accel_mps2(v0_mps: float, a0_mps2: float, jerk_mps3: float) -> float:
+    """The start acceleration a profile can use: ``a0``, unless a deceleration this low in speed would reach
+    standstill before the jerk limit can bring it to zero; then the deceleration ``-sqrt(2 j v0)`` that
+    reaches zero exactly at rest (the car cannot roll backwards, so its deceleration ends there anyway)."""
+    if a0_mps2 < 0.0 and settle_speed_mps(v0_mps, a0_mps2, jerk_mps3) < 0.0:
+        return -math.sqrt(2.0 * jerk_mps3 * max(v0_mps, 0.0))
+    return a0_mps2
+
+
 def speed_change_phases(
-    v0_mps: float, a0_mps2: float, v1_mps: float, accel_max_mps2: float, decel_max_mps2: float, jerk_mps3: float
+    v0_mps: float,
+    a0_mps2: float,
+    v1_mps: float,
+    accel_max_mps2: float,
+    decel_max_mps2: float,
+    jerk_mps3: float,
 ) -> list[Phase]:
     """Phases of the time-optimal jerk-limited change from ``(v0, a0)`` to ``v1`` at zero acceleration.
 
-    The acceleration ramps at ``jerk_mps3`` to a peak (at most ``accel_max_mps2`` up, ``decel_max_mps2`` down),
-    holds it and ramps back to zero. A start acceleration beyond the limit is first brought back to it.
+    The acceleration ramps at ``jerk_mps3`` to a peak (at most ``accel_max_mps2`` up, ``decel_max_mps2``
+    down), holds it and ramps back to zero. A start acceleration beyond the limit is first brought back to it.
+    The phases start from :func:`feasible_start_accel_mps2` (``a0`` itself but for a deceleration near rest).
     """
     j = jerk_mps3
+    a0_mps2 = feasible_start_accel_mps2(v0_mps, a0_mps2, j)
     v_settle = settle_speed_mps(v0_mps, a0_mps2, j)
     if abs(v1_mps - v_settle) < 1e-9:
         return [(abs(a0_mps2) / j, -math.copysign(j, a0_mps2))] if abs(a0_mps2) > EPS else []
@@ -260,15 +285,21 @@ def speed_change_phases(
 
 
 def speed_change(
-    v0_mps: float, a0_mps2: float, v1_mps: float, accel_max_mps2: float, decel_max_mps2: float, jerk_mps3: float
+    v0_mps: float,
+    a0_mps2: float,
+    v1_mps: float,
+    accel_max_mps2: float,
+    decel_max_mps2: float,
+    jerk_mps3: float,
 ) -> JerkProfile:
     """The jerk-limited S-curve from ``(v0, a0)`` to ``v1`` (then held); see :func:`speed_change_phases`."""
     phases = speed_change_phases(v0_mps, a0_mps2, v1_mps, accel_max_mps2, decel_max_mps2, jerk_mps3)
-    return JerkProfile(v0_mps, a0_mps2, tuple(phases))
+    return JerkProfile(v0_mps, feasible_start_accel_mps2(v0_mps, a0_mps2, jerk_mps3), tuple(phases))
 
 
 def stop_distance_m(v0_mps: float, a0_mps2: float, peak_decel_mps2: float, jerk_mps3: float) -> float:
-    """Distance of the jerk-limited stop from ``(v0, a0)`` whose deceleration peaks at ``peak_decel_mps2`` [m]."""
+    """Distance of the jerk-limited stop from ``(v0, a0)`` whose deceleration peaks at ``peak_decel_mps2``
+    [m]."""
     return speed_change(v0_mps, a0_mps2, 0.0, peak_decel_mps2, peak_decel_mps2, jerk_mps3).end_distance_m
 
 
@@ -282,8 +313,8 @@ def cruise_then_stop(
     decel_max_mps2: float,
     jerk_mps3: float,
 ) -> JerkProfile | None:
-    """Change to ``cruise_mps``, hold it, then stop with a peak deceleration ``peak_decel_mps2``, at rest exactly
-    at ``distance_m``; ``None`` if the change and the stop do not fit in the distance."""
+    """Change to ``cruise_mps``, hold it, then stop with a peak deceleration ``peak_decel_mps2``, at rest
+    exactly at ``distance_m``; ``None`` if the change and the stop do not fit in the distance."""
     if cruise_mps <= EPS:
         return None
     change = speed_change(v0_mps, a0_mps2, cruise_mps, accel_max_mps2, decel_max_mps2, jerk_mps3)
@@ -309,8 +340,9 @@ def stop_at(
     """The gentlest jerk-limited stop at rest exactly at ``distance_m``, with a peak deceleration in
     ``[decel_min, decel_max]``; ``None`` if even ``decel_max`` cannot stop in the distance.
 
-    If the stop starting now at ``decel_min`` would end short of the distance, the speed is held (or, from near
-    rest, raised to ``creep_mps`` with at most ``accel_max_mps2``) and the stop at ``decel_min`` comes at the end.
+    If the stop starting now at ``decel_min`` would end short of the distance, the speed is held (or, from
+    near rest, raised to ``creep_mps`` with at most ``accel_max_mps2``) and the stop at ``decel_min`` comes at
+    the end.
     """
     if distance_m <= EPS:
         return JerkProfile(0.0, 0.0) if v0_mps <= EPS else None
@@ -350,7 +382,8 @@ def stop_at(
     return best
 
 
-# ---- cost ---------------------------------------------------------------------------------------------------------
+# ---- cost
+# ---------------------------------------------------------------------------------------------------------
 def profile_cost_g(
     profile: JerkProfile,
     fuel_model: FuelModel,
@@ -361,12 +394,12 @@ def profile_cost_g(
 ) -> tuple[float, float]:
     """(fuel [g], fuel + time weight x duration [g]) of a profile over [0, t_end], at a constant grade.
 
-    The fuel rate is evaluated at the middle of each interval of ``dt_s`` (the midpoint rule, as the DP does per
-    stage); the last interval is shortened to end at ``t_end_s``.
+    The fuel rate is evaluated at the middle of each interval of ``dt_s`` (the midpoint rule, as the DP does
+    per stage); the last interval is shortened to end at ``t_end_s``.
     """
     if t_end_s <= 0.0:
         return 0.0, 0.0
-    n = max(int(math.ceil(t_end_s / dt_s - 1e-9)), 1)
+    n = max(math.ceil(t_end_s / dt_s - 1e-9), 1)
     edges = np.minimum(np.arange(n + 1) * dt_s, t_end_s)
     widths = np.diff(edges)
     _, v, a = profile.sample((edges[:-1] + edges[1:]) / 2)
@@ -374,13 +407,15 @@ def profile_cost_g(
     return fuel, fuel + time_weight_g_per_s * t_end_s
 
 
-# ---- tracking -----------------------------------------------------------------------------------------------------
+# ---- tracking
+# -----------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class TrackingParams:
     """How a mode follows its planned profile and when it plans again."""
 
     speed_gain_per_s: float = 0.5
-    """Feedback on the speed error [1/s]: with the position gain, a well-damped second-order error response."""
+    """Feedback on the speed error [1/s]: with the position gain, a well-damped second-order error
+    response."""
     position_gain_per_s2: float = 0.1
     """Feedback on the distance error [1/s^2]."""
     replan_distance_error_m: float = 1.0
@@ -391,7 +426,8 @@ class TrackingParams:
 
 @dataclass(frozen=True)
 class PlanTracker:
-    """A planned profile anchored in time and space: ``profile`` started at ``t0_s`` with the ego at ``s0_m``."""
+    """A planned profile anchored in time and space: ``profile`` started at ``t0_s`` with the ego at
+    ``s0_m``."""
 
     profile: JerkProfile
     """The plan."""
@@ -401,7 +437,8 @@ class PlanTracker:
     """Ego position (route coordinate) at the plan's start [m]."""
 
     def errors(self, t_s: float, s_m: float, speed_mps: float) -> tuple[float, float]:
-        """(distance error [m], speed error [m/s]) of the ego with respect to the plan (positive: plan is ahead)."""
+        """(distance error [m], speed error [m/s]) of the ego with respect to the plan (positive: plan is
+        ahead)."""
         s_plan, v_plan, _ = self.profile.state_at(t_s - self.t0_s)
         return s_plan - (s_m - self.s0_m), v_plan - speed_mps
 
@@ -415,8 +452,8 @@ class PlanTracker:
     ) -> tuple[float, float]:
         """(speed at the end of this period [m/s], acceleration for this period [m/s^2]).
 
-        The feed-forward is the plan's mean acceleration over the period (exact for the plan's speed), plus the
-        feedback on the errors.
+        The feed-forward is the plan's mean acceleration over the period (exact for the plan's speed), plus
+        the feedback on the errors.
         """
         tau = t_s - self.t0_s
         v_next = self.profile.speed_at(tau + dt_s)

@@ -1,4 +1,5 @@
-"""Eco-Cruise by distance-based dynamic programming (the paper's section 3.1) and the SpeedProfile it returns."""
+"""Eco-Cruise by distance-based dynamic programming (the paper's section 3.1) and the SpeedProfile it
+returns."""
 
 from ecodrive.optimize.dp import DPProblem, DPSolution, solve_dp
 from ecodrive.optimize.eco_cruise import (

@@ -1,25 +1,26 @@
 """Generic distance-based dynamic programming over a speed grid (the paper's section 3.1, eq. 1-11, Figure 5).
 
-The horizon is cut into ``N`` stages of lengths ``ds[k]``; the state is the speed at the ``N + 1`` stage boundaries
-(nodes), taken from a sorted speed grid ``v`` with ``v[0] = 0``. Node ``k`` admits the grid indices
+The horizon is cut into ``N`` stages of lengths ``ds[k]``; the state is the speed at the ``N + 1`` stage
+boundaries (nodes), taken from a sorted speed grid ``v`` with ``v[0] = 0``. Node ``k`` admits the grid indices
 ``lo[k] .. hi[k]`` (speed limit, mandatory stops, start and end speeds).
 
-A transition ``v_i -> v_j`` over stage ``k`` has the constant acceleration ``a = (v_j^2 - v_i^2) / (2 ds)`` and lasts
-``dt = 2 ds / (v_i + v_j)`` (``0 -> 0`` is impossible: the car would never leave the node). It is admissible when
+A transition ``v_i -> v_j`` over stage ``k`` has the constant acceleration ``a = (v_j^2 - v_i^2) / (2 ds)``
+and lasts ``dt = 2 ds / (v_i + v_j)`` (``0 -> 0`` is impossible: the car would never leave the node). It is
+admissible when
 
 - ``a_min <= a <= a_max`` (comfort limits, with the brake limit folded into ``a_min``), and
-- the tractive force it needs, ``m_e a + road load``, is at most the traction limit
-  ``min(F_max, P_max / v)`` at the stage's highest speed ``max(v_i, v_j)``. Road load grows and the limit shrinks
-  with speed, so that is where the margin is smallest: the constraint then holds all along the stage.
+- the tractive force it needs, ``m_e a + road load``, is at most the traction limit ``min(F_max, P_max / v)``
+  at the stage's highest speed ``max(v_i, v_j)``. Road load grows and the limit shrinks with speed, so that is
+  where the margin is smallest: the constraint then holds all along the stage.
 
-Stage cost (the running cost of eq. 1): ``(rate(v_m, a, grade) + w) * dt`` with ``v_m = (v_i + v_j) / 2``, the speed
-at the stage's time midpoint (the speed is linear in time at constant acceleration). This is the midpoint rule of
-the fuel integral; ``w`` [g/s] prices the time. ``rate`` is a numba-compiled fuel function ``f(v, a, sin_g, cos_g,
-p)`` (see :mod:`ecodrive.vehicle.fuel`), called inside the kernel.
+Stage cost (the running cost of eq. 1): ``(rate(v_m, a, grade) + w) * dt`` with ``v_m = (v_i + v_j) / 2``, the
+speed at the stage's time midpoint (the speed is linear in time at constant acceleration). This is the
+midpoint rule of the fuel integral; ``w`` [g/s] prices the time. ``rate`` is a numba-compiled fuel function
+``f(v, a, sin_g, cos_g, p)`` (see :mod:`ecodrive.vehicle.fuel`), called inside the kernel.
 
 The backward recursion (Figure 5) visits, for each ``v_i``, only the ``j`` range the acceleration limits allow
-(found with two monotone pointers, never an ``nv x nv`` loop), keeps the argmin per stage and node (``int16`` when
-the grid is small enough, else ``int32``), and the optimal path is recovered forward from the start node.
+(found with two monotone pointers, never an ``nv x nv`` loop), keeps the argmin per stage and node (``int16``
+when the grid is small enough, else ``int32``), and the optimal path is recovered forward from the start node.
 Transition costs depend only on the stage's length and grade, so the kernel computes them once for a run of
 consecutive stages with the same length and grade (a road segment) and reuses them; the result is identical to
 evaluating every transition of every stage.
@@ -37,16 +38,19 @@ import numpy as np
 from numba import types
 
 ACCEL_TOL_MPS2 = 1e-9
-"""Tolerance on the acceleration limits, so a transition exactly at a limit is not lost to rounding [m/s^2]."""
+"""Tolerance on the acceleration limits, so a transition exactly at a limit is not lost to rounding
+[m/s^2]."""
 
 _F64 = types.float64
 _VEC = types.Array(types.float64, 1, "C")
 _IVEC = types.Array(types.int64, 1, "C")
 RATE_SIGNATURE = _F64(_F64, _F64, _F64, _F64, _VEC)
-"""Signature of a fuel-rate function ``f(v, a, sin_g, cos_g, p) -> g/s`` (see :mod:`ecodrive.vehicle.fuel`)."""
+"""Signature of a fuel-rate function ``f(v, a, sin_g, cos_g, p) -> g/s`` (see
+:mod:`ecodrive.vehicle.fuel`)."""
 RateFnType = types.FunctionType(RATE_SIGNATURE)
-"""The kernels take the fuel function as a first-class function of this type rather than as a dispatcher object:
-the compiled kernels then do not depend on the identity of the function and stay in numba's on-disk cache."""
+"""The kernels take the fuel function as a first-class function of this type rather than as a dispatcher
+object: the compiled kernels then do not depend on the identity of the function and stay in numba's on-disk
+cache."""
 
 # Layout of the force-limit vector ``force_params`` (see :func:`force_params`).
 FP_MEFF, FP_ROLL_N, FP_WEIGHT_N, FP_AERO, FP_FMAX_N, FP_PMAX_W = range(6)
@@ -66,7 +70,14 @@ def force_params(
     ``min(max_tractive_force, max_wheel_power / v)`` [N].
     """
     return np.array(
-        [effective_mass_kg, rolling_force_n, weight_n, aero_coef_kg_m, max_tractive_force_n, max_wheel_power_w],
+        [
+            effective_mass_kg,
+            rolling_force_n,
+            weight_n,
+            aero_coef_kg_m,
+            max_tractive_force_n,
+            max_wheel_power_w,
+        ],
         dtype=np.float64,
     )
 
@@ -97,11 +108,12 @@ class DPProblem:
     """Parameter vector ``p`` of ``rate_fn``."""
 
     def __post_init__(self) -> None:
-        v = np.ascontiguousarray(self.v_grid_mps, dtype=np.float64)
-        ds = np.ascontiguousarray(self.stage_length_m, dtype=np.float64)
-        g = np.ascontiguousarray(self.grade_rad, dtype=np.float64)
-        lo = np.ascontiguousarray(self.lo_idx, dtype=np.int64)
-        hi = np.ascontiguousarray(self.hi_idx, dtype=np.int64)
+        # Contiguous, writable copies: numba's typed kernels take mutable C arrays.
+        v = np.array(self.v_grid_mps, dtype=np.float64)
+        ds = np.array(self.stage_length_m, dtype=np.float64)
+        g = np.array(self.grade_rad, dtype=np.float64)
+        lo = np.array(self.lo_idx, dtype=np.int64)
+        hi = np.array(self.hi_idx, dtype=np.int64)
         n = ds.shape[0]
         if v.ndim != 1 or v.shape[0] < 2 or v[0] != 0.0 or np.any(np.diff(v) <= 0):
             raise ValueError("v_grid_mps must be increasing, start at 0 and hold at least two speeds")
@@ -111,10 +123,16 @@ class DPProblem:
             raise ValueError("node bounds must satisfy 0 <= lo <= hi < len(v_grid_mps)")
         if not self.accel_min_mps2 < 0 < self.accel_max_mps2:
             raise ValueError("need accel_min_mps2 < 0 < accel_max_mps2")
-        for name, arr in (("v_grid_mps", v), ("stage_length_m", ds), ("grade_rad", g), ("lo_idx", lo), ("hi_idx", hi)):
-            object.__setattr__(self, name, arr)  # writable: numba's typed kernels take mutable arrays
-        object.__setattr__(self, "force_params", np.ascontiguousarray(self.force_params, dtype=np.float64))
-        object.__setattr__(self, "rate_params", np.ascontiguousarray(self.rate_params, dtype=np.float64))
+        for name, arr in (
+            ("v_grid_mps", v),
+            ("stage_length_m", ds),
+            ("grade_rad", g),
+            ("lo_idx", lo),
+            ("hi_idx", hi),
+        ):
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "force_params", np.array(self.force_params, dtype=np.float64))
+        object.__setattr__(self, "rate_params", np.array(self.rate_params, dtype=np.float64))
 
     @property
     def n_stages(self) -> int:
@@ -140,7 +158,8 @@ class DPSolution:
     transitions_visited: int
     """Transitions ``(k, i, j)`` the recursion compared (within the acceleration limits and node bounds)."""
     cost_evaluations: int
-    """Transition costs computed (fuel function calls), after reuse across stages of equal length and grade."""
+    """Transition costs computed (fuel function calls), after reuse across stages of equal length and
+    grade."""
 
     @property
     def feasible(self) -> bool:
@@ -159,7 +178,9 @@ def _traction_ok(vh: float, a: float, sin_g: float, cos_g: float, fp: np.ndarray
 
 
 @numba.njit(cache=True)
-def _accel_window(v2: np.ndarray, i: int, jl: int, jh: int, inv_two_ds: float, a_min: float, a_max: float):
+def _accel_window(
+    v2: np.ndarray, i: int, jl: int, jh: int, inv_two_ds: float, a_min: float, a_max: float
+) -> tuple[int, int]:
     """Advance the monotone pointers to the j range ``[jl, jh)`` with ``a_min <= a(i, j) <= a_max``."""
     nv = v2.shape[0]
     while jl < nv and (v2[jl] - v2[i]) * inv_two_ds < a_min - ACCEL_TOL_MPS2:
@@ -249,9 +270,9 @@ def _backward(
     w: float,
     width: int,
     policy: np.ndarray,
-):
-    """Backward recursion. Fills ``policy[k, i]`` (next node's index, -1 if none) and returns the cost-to-go at
-    node 0, the transitions visited and the fuel-function calls."""
+) -> tuple[np.ndarray, int, int]:
+    """Backward recursion. Fills ``policy[k, i]`` (next node's index, -1 if none) and returns the cost-to-go
+    at node 0, the transitions visited and the fuel-function calls."""
     nv = v.shape[0]
     n = ds.shape[0]
     v2 = v * v
@@ -376,12 +397,12 @@ def _forward_reach(
     a_min: float,
     a_max: float,
     fp: np.ndarray,
-):
+) -> tuple[int, bool, bool]:
     """First node no admissible path reaches, with what reaches it when its own bounds are ignored.
 
-    Returns ``(k, raw, comfort)``: ``k = -1`` if the end is reachable; ``raw`` is true if some speed (outside the
-    node's bounds) is reachable at node ``k`` with all transition constraints; ``comfort`` is true if some speed is
-    reachable with the acceleration limits alone (no traction limit, no bounds).
+    Returns ``(k, raw, comfort)``: ``k = -1`` if the end is reachable; ``raw`` is true if some speed (outside
+    the node's bounds) is reachable at node ``k`` with all transition constraints; ``comfort`` is true if some
+    speed is reachable with the acceleration limits alone (no traction limit, no bounds).
     """
     nv = v.shape[0]
     n = ds.shape[0]
@@ -430,7 +451,8 @@ class Unreachable:
     """First node no admissible path reaches."""
     cause: str
     """``"bounds"`` (speeds are reachable, but not within the node's bounds), ``"traction"`` (the acceleration
-    limits allow a transition, the traction limit none) or ``"accel"`` (the acceleration limits allow none)."""
+    limits allow a transition, the traction limit none) or ``"accel"`` (the acceleration limits allow
+    none)."""
 
 
 def first_unreachable_node(problem: DPProblem) -> Unreachable | None:
@@ -456,7 +478,7 @@ def first_unreachable_node(problem: DPProblem) -> Unreachable | None:
 
 def _path_stages(
     v: np.ndarray, ds: np.ndarray, sin_g: np.ndarray, cos_g: np.ndarray, rate_fn: Any, rp: np.ndarray
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n = ds.shape[0]
     accel = np.empty(n)
     dt = np.empty(n)
@@ -471,8 +493,8 @@ def _path_stages(
 
 
 def path_stages(problem: DPProblem, v_nodes_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Acceleration [m/s^2], duration [s] and fuel rate [g/s] of every stage of a node-speed sequence, evaluated
-    exactly as the kernel evaluates a transition (the speeds need not lie on the grid)."""
+    """Acceleration [m/s^2], duration [s] and fuel rate [g/s] of every stage of a node-speed sequence,
+    evaluated exactly as the kernel evaluates a transition (the speeds need not lie on the grid)."""
     v = np.array(v_nodes_mps, dtype=np.float64)  # a writable copy (the typed kernel takes mutable arrays)
     if v.shape != (problem.n_stages + 1,):
         raise ValueError(f"need {problem.n_stages + 1} node speeds, got shape {v.shape}")
@@ -483,7 +505,8 @@ def path_stages(problem: DPProblem, v_nodes_mps: np.ndarray) -> tuple[np.ndarray
 
 
 def path_violations(problem: DPProblem, v_nodes_mps: np.ndarray) -> list[tuple[int, str]]:
-    """Constraints a node-speed sequence breaks, as ``(stage or node index, constraint)`` pairs (empty if none).
+    """Constraints a node-speed sequence breaks, as ``(stage or node index, constraint)`` pairs (empty if
+    none).
 
     Node bounds are checked against the grid speeds ``v_grid[lo]`` and ``v_grid[hi]``.
     """
@@ -521,7 +544,7 @@ def _fastest_path(
     a_min: float,
     a_max: float,
     fp: np.ndarray,
-):
+) -> tuple[np.ndarray, int]:
     nv = v.shape[0]
     n = ds.shape[0]
     v2 = v * v

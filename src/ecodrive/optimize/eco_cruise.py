@@ -1,27 +1,28 @@
 """Eco-Cruise: set up the distance-based DP of the paper's section 3.1 from a Route and solve it.
 
 Grid. Nodes are placed at the start, the end, every segment boundary and every mandatory stop; each interval
-between two of these is cut into equal stages no longer than ``ds_m`` (so ``s_k = s_start + k ds`` wherever the
-route's features lie on multiples of ``ds_m``). Every stage therefore lies within one segment: its grade is the
-segment's grade, and its speed limit is met if both end nodes meet it (the speed is monotone within a stage). A node
-on a segment boundary obeys the lower of the two limits. Speeds are ``0, dv, 2 dv, ...`` up to the highest limit,
-plus the start and end speeds when they are off that grid.
+between two of these is cut into equal stages no longer than ``ds_m`` (so ``s_k = s_start + k ds`` wherever
+the route's features lie on multiples of ``ds_m``). Every stage therefore lies within one segment: its grade
+is the segment's grade, and its speed limit is met if both end nodes meet it (the speed is monotone within a
+stage). A node on a segment boundary obeys the lower of the two limits. Speeds are ``0, dv, 2 dv, ...`` up to
+the highest limit, plus the start and end speeds when they are off that grid.
 
-Constraints (eq. 4-11): ``v = v_start`` at ``s_start`` and ``v = v_end`` at ``s_end`` (default 0, eq. 7-8), the
-speed limit at every node (eq. 9), the comfort acceleration and deceleration on every stage's constant acceleration
-(the vehicle's brake limit ``max_brake_decel_mps2`` if tighter), the traction limit of eq. (10) (tractive force
-needed <= ``min(max_tractive_force_n, eta_t (P_max - P_acc) / v)``, as in
-:func:`ecodrive.vehicle.dynamics.max_tractive_force_n`) at the stage's highest speed, and ``v = 0`` at mandatory
-stops (STOP signs; every traffic light too for the paper's case 1).
+Constraints (eq. 4-11): ``v = v_start`` at ``s_start`` and ``v = v_end`` at ``s_end`` (default 0, eq. 7-8),
+the speed limit at every node (eq. 9), the comfort acceleration and deceleration on every stage's constant
+acceleration (the vehicle's brake limit ``max_brake_decel_mps2`` if tighter), the traction limit of eq. (10)
+(tractive force needed <= ``min(max_tractive_force_n, eta_t (P_max - P_acc) / v)``, as in
+:func:`ecodrive.vehicle.dynamics.max_tractive_force_n`) at the stage's highest speed, and ``v = 0`` at
+mandatory stops (STOP signs; every traffic light too for the paper's case 1).
 
 Cost: fuel [g] plus ``w x time``. The fuel of a stage is the fuel model's rate at the stage's mean speed
-``(v_i + v_j) / 2`` (its speed at mid-time) and its constant acceleration, times the stage duration
-``2 ds / (v_i + v_j)``. :class:`~ecodrive.optimize.profile.SpeedProfile` reports exactly these stage values, so
+``(v_i + v_j) / 2`` (its speed at mid-time) and its constant acceleration, times the stage duration ``2 ds /
+(v_i + v_j)``. :class:`~ecodrive.optimize.profile.SpeedProfile` reports exactly these stage values, so
 ``profile.cost`` equals the optimised objective. With a trip-time budget, ``w`` is found by bisection.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -36,8 +37,16 @@ from ecodrive.units import GRAVITY_MPS2
 from ecodrive.vehicle.fuel import FuelModel
 from ecodrive.vehicle.params import VehicleParams
 
-DEFAULT_TIME_WEIGHT_G_PER_S = 0.25
-"""Default price of time [g/s]; see :attr:`DPConfig.time_weight_g_per_s`."""
+DEFAULT_TIME_WEIGHT_G_PER_S = 0.8
+"""Default time weight w [g/s], chosen so the profile cruises near the limits on arlington like the paper's
+Figure 8. On the flat, the minimiser of (fuel rate + w) / v for the midsize sedan (paper model) is 9.5 m/s
+with w = 0, 15.6 m/s (35 mph) with w = 0.25 g/s, 20.1 m/s (45 mph, arlington's highest limit) with 0.62 g/s
+and 21.7 m/s with 0.8 g/s. The DP cruises below that minimiser where the kinetic energy of speeding up would
+be lost at the next stop or lower limit: with 0.8 g/s the arlington profile (STOP sign only, 2 m / 0.1 m/s
+grid) cruises 0.5 m/s below the limits on average and never more than 1.0 m/s (2.3 mph) below, using 2.7 %
+less fuel than driving at the limits (305.9 g vs 314.5 g, 463 s vs 455 s). With 0.25 g/s it would cruise at
+14.9 m/s (33 mph) in the 45 mph zones. As a price, 0.8 g/s is 2.9 kg (3.9 L) of fuel per hour, well below
+common values of travel time."""
 
 _POS_TOL_M = 1e-6
 """Features closer than this are one node [m]."""
@@ -55,10 +64,8 @@ class DPConfig:
     dv_mps: float = 0.1
     """Speed resolution [m/s]: 0.1 m/s (0.22 mph) is below what a driver or a speed controller resolves."""
     time_weight_g_per_s: float = DEFAULT_TIME_WEIGHT_G_PER_S
-    """Time weight w of the cost fuel + w x time [g/s]. 0.25 g/s is about a third of the midsize sedan's cruise
-    fuel rate: on the flat it moves the fuel-only optimum (~9.5 m/s, 21 mph, where the accessory and rolling
-    losses balance drag) to ~15.6 m/s (35 mph), so the profile cruises at the 25 and 35 mph limits and 3-4 mph
-    below 45 mph on arlington (the paper's Figure 8 also keeps below the limit). Ignored with a trip-time budget."""
+    """Time weight w of the cost fuel + w x time [g/s] (ignored with a trip-time budget). See
+    :data:`DEFAULT_TIME_WEIGHT_G_PER_S` for the choice of the default."""
     comfort_accel_mps2: float = 1.5
     """Comfort acceleration limit (ControllerParams' default) [m/s^2]."""
     comfort_decel_mps2: float = 2.0
@@ -93,7 +100,8 @@ class DPConfig:
 
 @dataclass(frozen=True, eq=False)
 class EcoCruiseProblem:
-    """An Eco-Cruise DP set up on a route: the node positions, their speed limits and stops, and the DP data."""
+    """An Eco-Cruise DP set up on a route: the node positions, their speed limits and stops, and the DP
+    data."""
 
     route: Route
     vehicle: VehicleParams
@@ -112,12 +120,11 @@ class EcoCruiseProblem:
     dp_problem: dp.DPProblem = field(repr=False)
     """The generic DP data."""
 
-    def node_position_m(self, k: int) -> float:
-        """Position of node ``k`` [m]."""
-        return float(self.s_m[k])
-
-    def solve_with_stats(self, time_weight_g_per_s: float | None = None) -> tuple[SpeedProfile, dp.DPSolution]:
-        """Solve at a time weight (default: the config's); raise :class:`InfeasibleProblem` if no path exists."""
+    def solve_with_stats(
+        self, time_weight_g_per_s: float | None = None
+    ) -> tuple[SpeedProfile, dp.DPSolution]:
+        """Solve at a time weight (default: the config's); raise :class:`InfeasibleProblem` if no path
+        exists."""
         w = self.config.time_weight_g_per_s if time_weight_g_per_s is None else float(time_weight_g_per_s)
         sol = dp.solve_dp(self.dp_problem, w)
         if not sol.feasible:
@@ -130,9 +137,10 @@ class EcoCruiseProblem:
         return self.solve_with_stats(time_weight_g_per_s)[0]
 
     def solve_for_trip_time(self, trip_time_s: float) -> SpeedProfile:
-        """The least-fuel profile whose trip time is at most ``trip_time_s``: bisection on the time weight ``w``
-        until the trip time lies within ``config.trip_time_tol_s`` below the budget (or the steps run out; the
-        result always meets the budget). A budget above the fuel-only optimum's trip time is not binding."""
+        """The least-fuel profile whose trip time is at most ``trip_time_s``: bisection on the time weight
+        ``w`` until the trip time lies within ``config.trip_time_tol_s`` below the budget (or the steps run
+        out; the result always meets the budget). A budget above the fuel-only optimum's trip time is not
+        binding."""
         if not (math.isfinite(trip_time_s) and trip_time_s > 0):
             raise ValueError(f"trip_time_s must be a positive number, got {trip_time_s!r}")
         tol = self.config.trip_time_tol_s
@@ -156,7 +164,7 @@ class EcoCruiseProblem:
                     float(self.s_m[-1]),
                     f"the fastest profile found takes {prof.trip_time_s:.1f} s > {trip_time_s:.1f} s",
                 )
-        while best.trip_time_s < trip_time_s - tol and steps > 0:
+        while best.trip_time_s < trip_time_s - tol and steps > 0 and w_hi - w_lo > 1e-9 * w_hi:
             w_mid = 0.5 * (w_lo + w_hi)
             prof = self.solve(w_mid)
             steps -= 1
@@ -199,7 +207,8 @@ class EcoCruiseProblem:
         return out
 
     def drive_at_limit(self) -> SpeedProfile:
-        """The "drive at the limit" comparison profile on the same grid (see :func:`drive_at_limit_reference`)."""
+        """The "drive at the limit" comparison profile on the same grid (see
+        :func:`drive_at_limit_reference`)."""
         path, failed = dp.fastest_path(self.dp_problem)
         if failed >= 0:
             raise InfeasibleProblem(
@@ -231,12 +240,14 @@ class EcoCruiseProblem:
                 f"(dv {cfg.dv_mps} m/s too coarse for ds {cfg.ds_m} m)",
             )
         decel = f"the comfort deceleration {cfg.comfort_decel_mps2} m/s^2"
-        if k == len(self.s_m) - 1:
-            return InfeasibleProblem(
-                "end speed", s, f"v_end = {self.v_end_mps:.2f} m/s cannot be reached within the comfort limits"
-            )
         if any(abs(s - p) <= _POS_TOL_M for p in self.stop_positions_m):
             return InfeasibleProblem("mandatory stop", s, f"the car cannot stop there with {decel}")
+        if k == len(self.s_m) - 1:
+            return InfeasibleProblem(
+                "end speed",
+                s,
+                f"v_end = {self.v_end_mps:.2f} m/s cannot be reached within the comfort limits",
+            )
         return InfeasibleProblem(
             "speed limit", s, f"the limit {self.speed_limit_mps[k]:.2f} m/s cannot be met with {decel}"
         )
@@ -255,11 +266,12 @@ def _mandatory_stops(
 
 
 def _node_positions(breaks: list[float], ds_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Node positions and stage lengths: each interval cut into equal stages no longer than ``ds_m``. The lengths
-    are exactly equal within an interval (not ``np.diff`` of the positions), so the kernel reuses their costs."""
+    """Node positions and stage lengths: each interval cut into equal stages no longer than ``ds_m``. The
+    lengths are exactly equal within an interval (not ``np.diff`` of the positions), so the kernel reuses
+    their costs."""
     pieces = []
     lengths = []
-    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+    for a, b in itertools.pairwise(breaks):
         n = max(1, math.ceil((b - a) / ds_m - 1e-9))
         pieces.append(np.linspace(a, b, n + 1)[:-1])
         lengths.append(np.full(n, (b - a) / n))
@@ -268,7 +280,8 @@ def _node_positions(breaks: list[float], ds_m: float) -> tuple[np.ndarray, np.nd
 
 
 def _node_limits(route: Route, s: np.ndarray) -> np.ndarray:
-    """Speed limit at each node; the lower of the two on a segment boundary (as Route.speed_limit_between_mps)."""
+    """Speed limit at each node; the lower of the two on a segment boundary (as
+    Route.speed_limit_between_mps)."""
     lim = route.segment_speed_limit_mps
     after = route.segment_index(s)
     before = np.clip(np.searchsorted(route.segment_end_m, s, side="left"), 0, len(lim) - 1)
@@ -290,8 +303,9 @@ def build_problem(
 ) -> EcoCruiseProblem:
     """Set up the Eco-Cruise DP from ``s_start_m`` to ``s_end_m`` (default: the route's end).
 
-    ``vehicle`` gives the limits, ``fuel_model`` the cost. Raises :class:`InfeasibleProblem` for a start or end
-    speed above the limit, a non-zero end speed at a stop, or a speed limit below the speed grid's first step.
+    ``vehicle`` gives the limits, ``fuel_model`` the cost. Raises :class:`InfeasibleProblem` for a start or
+    end speed above the limit, a non-zero end speed at a stop, or a speed limit below the speed grid's first
+    step.
     """
     cfg = config or DPConfig()
     s1 = route.length_m if s_end_m is None else float(s_end_m)
@@ -303,16 +317,24 @@ def build_problem(
             raise ValueError(f"{name} must be a finite speed >= 0, got {value!r}")
     stops = _mandatory_stops(route, stop_at_signals, stop_at_stop_signs, s0, s1)
     if stops and abs(stops[-1] - s1) <= _POS_TOL_M and v_end_mps > 0:
-        raise InfeasibleProblem("mandatory stop", s1, f"the problem ends at a stop but v_end = {v_end_mps} m/s")
+        raise InfeasibleProblem(
+            "mandatory stop", s1, f"the problem ends at a stop but v_end = {v_end_mps} m/s"
+        )
     inner = [b for b in route.segment_end_m[:-1] if s0 + _POS_TOL_M < b < s1 - _POS_TOL_M]
-    breaks = sorted({s0, s1, *inner, *(p for p in stops if p < s1 - _POS_TOL_M)})
+    breaks = [s0]
+    for b in sorted([*inner, *stops]):
+        if breaks[-1] + _POS_TOL_M < b < s1 - _POS_TOL_M:  # features closer than the tolerance share a node
+            breaks.append(b)
+    breaks.append(s1)
     s, stage_lengths = _node_positions(breaks, cfg.ds_m)
     limits = _node_limits(route, s)
 
     for which, k, value in (("start", 0, v_start_mps), ("end", len(s) - 1, v_end_mps)):
         if value > limits[k] + _SPEED_TOL_MPS:
             raise InfeasibleProblem(
-                "speed limit", float(s[k]), f"{which} speed {value:.2f} m/s is above the limit {limits[k]:.2f} m/s"
+                "speed limit",
+                float(s[k]),
+                f"{which} speed {value:.2f} m/s is above the limit {limits[k]:.2f} m/s",
             )
     n_top = math.floor(float(limits.max()) / cfg.dv_mps + 1e-9)
     v = np.arange(n_top + 1, dtype=np.float64) * cfg.dv_mps
@@ -398,8 +420,8 @@ def solve_eco_cruise(
 ) -> SpeedProfile:
     """The fuel-optimal Eco-Cruise profile (cost fuel + w x time, or least fuel within ``trip_time_s``).
 
-    Stops at every STOP sign and, with ``stop_at_signals`` (the paper's case 1), at every traffic light. Raises
-    :class:`InfeasibleProblem` naming the constraint and position when no admissible profile exists.
+    Stops at every STOP sign and, with ``stop_at_signals`` (the paper's case 1), at every traffic light.
+    Raises :class:`InfeasibleProblem` naming the constraint and position when no admissible profile exists.
     """
     problem = build_problem(
         route,
@@ -432,8 +454,8 @@ def drive_at_limit_reference(
     v_end_mps: float = 0.0,
 ) -> SpeedProfile:
     """A feasible comparison profile on the DP's grid: accelerate at the comfort (or traction) limit up to the
-    speed limit, hold it, and brake at the comfort deceleration as late as the next lower limit or stop allows.
-    Its ``cost`` uses the same stage cost and time weight as the DP."""
+    speed limit, hold it, and brake at the comfort deceleration as late as the next lower limit or stop
+    allows. Its ``cost`` uses the same stage cost and time weight as the DP."""
     problem = build_problem(
         route,
         vehicle,

@@ -20,10 +20,10 @@ COLUMNS = ("s_m", "v_mps", "t_s", "a_mps2", "fuel_rate_g_s", "fuel_cum_g")
 class SpeedProfile:
     """Speeds at the nodes ``s_m[0] < s_m[1] < ...`` with constant acceleration between consecutive nodes.
 
-    Node arrays have one value per node. ``a_mps2[k]`` and ``fuel_rate_g_s[k]`` are the (constant) acceleration and
-    fuel rate of the stage from ``s_m[k]`` to ``s_m[k + 1]``; the last entry repeats the last stage's value.
-    Mandatory stops add no dwell time: ``t_s`` is driving time only (the runner waits at a red light or a STOP
-    sign).
+    Node arrays have one value per node. ``a_mps2[k]`` and ``fuel_rate_g_s[k]`` are the (constant)
+    acceleration and fuel rate of the stage from ``s_m[k]`` to ``s_m[k + 1]``; the last entry repeats the last
+    stage's value. Mandatory stops add no dwell time: ``t_s`` is driving time only (the runner waits at a red
+    light or a STOP sign).
     """
 
     s_m: np.ndarray
@@ -63,7 +63,8 @@ class SpeedProfile:
             raise ValueError("v_mps must be >= 0")
         object.__setattr__(self, "stop_positions_m", tuple(float(x) for x in self.stop_positions_m))
 
-    # -- totals ---------------------------------------------------------------------------------------------------
+    # -- totals
+    # ---------------------------------------------------------------------------------------------------
 
     @property
     def fuel_g(self) -> float:
@@ -90,7 +91,8 @@ class SpeedProfile:
         """Distance over driving time [m/s]."""
         return self.length_m / self.trip_time_s
 
-    # -- interpolation (satisfies ecodrive.modes.base.SpeedReference) ---------------------------------------------
+    # -- interpolation (satisfies ecodrive.modes.base.SpeedReference)
+    # ---------------------------------------------
 
     def _stage(self, s: np.ndarray) -> np.ndarray:
         return np.clip(np.searchsorted(self.s_m, s, side="right") - 1, 0, len(self.s_m) - 2)
@@ -100,8 +102,8 @@ class SpeedProfile:
     @overload
     def speed_at(self, s_m: np.ndarray) -> np.ndarray: ...
     def speed_at(self, s_m: float | ArrayLike) -> float | np.ndarray:
-        """Speed at a position [m/s]: exact for constant acceleration (``v^2`` is linear in ``s``); the end speeds
-        outside the profile."""
+        """Speed at a position [m/s]: exact for constant acceleration (``v^2`` is linear in ``s``); the end
+        speeds outside the profile."""
         s = np.asarray(s_m, dtype=np.float64)
         out = np.sqrt(np.maximum(np.interp(s, self.s_m, self.v_mps * self.v_mps), 0.0))
         return float(out) if out.ndim == 0 else out
@@ -111,8 +113,8 @@ class SpeedProfile:
     @overload
     def accel_at(self, s_m: np.ndarray) -> np.ndarray: ...
     def accel_at(self, s_m: float | ArrayLike) -> float | np.ndarray:
-        """Acceleration of the stage holding a position [m/s^2] (a node belongs to the stage it starts; the last
-        node to the last stage); 0 outside the profile."""
+        """Acceleration of the stage holding a position [m/s^2] (a node belongs to the stage it starts; the
+        last node to the last stage); 0 outside the profile."""
         s = np.asarray(s_m, dtype=np.float64)
         out = self.a_mps2[self._stage(s)]
         out = np.where((s < self.s_m[0]) | (s > self.s_m[-1]), 0.0, out)
@@ -135,7 +137,8 @@ class SpeedProfile:
         out = self.t_s[k] + dt
         return float(out) if out.ndim == 0 else out
 
-    # -- export ---------------------------------------------------------------------------------------------------
+    # -- export
+    # ---------------------------------------------------------------------------------------------------
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per node: s_m, v_mps, t_s, a_mps2, fuel_rate_g_s, fuel_cum_g."""
@@ -144,8 +147,8 @@ class SpeedProfile:
         return pd.DataFrame({name: np.array(getattr(self, name)) for name in COLUMNS})
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write :meth:`to_pandas` as CSV atomically (a temporary file in the same folder, then ``os.replace``),
-        so an interrupted write leaves the previous file or none, never half a file."""
+        """Write :meth:`to_pandas` as CSV atomically (a temporary file in the same folder, then
+        ``os.replace``), so an interrupted write leaves the previous file or none, never half a file."""
         from ecodrive.atomic import atomic_open
 
         target = Path(path)

@@ -40,7 +40,9 @@ def find_binary(name: str, bin_dir: Path | str | None = None) -> Path:
         found = shutil.which(name)
         if found:
             return Path(found)
-        raise SimulationError(f"SUMO program {name!r} not found (sumolib is not installed): {INSTALL_HINT}") from None
+        raise SimulationError(
+            f"SUMO program {name!r} not found (sumolib is not installed): {INSTALL_HINT}"
+        ) from None
     found = sumolib.checkBinary(name)
     path = Path(found) if os.path.sep in found else Path(shutil.which(found) or found)
     if not (path.is_file() and os.access(path, os.X_OK)):
@@ -70,5 +72,7 @@ def run_tool(args: list[str], what: str, cwd: Path, timeout_s: float = 300.0) ->
     if proc.returncode != 0:
         lines = [ln for ln in output.splitlines() if ln.strip() and "SUMO_HOME" not in ln]
         tail = "\n".join(lines[-8:]) or "(no output)"
-        raise SimulationError(f"{what}: {Path(args[0]).name} failed with exit code {proc.returncode}:\n{tail}")
+        raise SimulationError(
+            f"{what}: {Path(args[0]).name} failed with exit code {proc.returncode}:\n{tail}"
+        )
     return output

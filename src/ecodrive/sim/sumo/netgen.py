@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -49,7 +50,7 @@ from ecodrive.scenario import Scenario
 from ecodrive.sim.sumo.binaries import find_binary, run_tool
 from ecodrive.units import MPH_TO_MPS
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"
 """Bumped whenever the generated files change for the same scenario (part of the cache key)."""
 
 CACHE_ENV = "XDG_CACHE_HOME"
@@ -119,6 +120,9 @@ class SumoNetwork:
     """Route length (x of the arterial's east end) [m]."""
     lanes_per_direction: int
     """Arterial lanes per direction."""
+    lane_count: int
+    """Lanes in the whole network, internal lanes included (SUMO keeps one random stream per lane with enough
+    ``--thread-rngs``)."""
 
     def to_json(self) -> str:
         """The network's description (stored next to its files)."""
@@ -139,6 +143,7 @@ class SumoNetwork:
             intersections=tuple(Intersection(**item) for item in data["intersections"]),
             length_m=float(data["length_m"]),
             lanes_per_direction=int(data["lanes_per_direction"]),
+            lane_count=int(data["lane_count"]),
         )
 
 
@@ -196,10 +201,11 @@ def network_key(scenario: Scenario, options: NetgenOptions) -> str:
 def build_network(
     scenario: Scenario,
     cache_root: Path | None = None,
-    options: NetgenOptions = NetgenOptions(),
+    options: NetgenOptions | None = None,
     bin_dir: Path | None = None,
 ) -> SumoNetwork:
     """The SUMO network of a scenario, built with netconvert or taken from the cache. Raises ``SimulationError``."""
+    options = options if options is not None else NetgenOptions()
     root = Path(cache_root) if cache_root is not None else default_cache_root()
     folder = root / network_key(scenario, options)
     meta = folder / "network.json"
@@ -245,7 +251,10 @@ class _Node:
 
 def _check_spacing(route: Route, options: NetgenOptions) -> None:
     for item in route.intersections():
-        if item.position_m < options.min_end_margin_m or item.position_m > route.length_m - options.min_end_margin_m:
+        if (
+            item.position_m < options.min_end_margin_m
+            or item.position_m > route.length_m - options.min_end_margin_m
+        ):
             raise SimulationError(
                 f"cannot build the SUMO network of {route.name!r}: {item.id} at {item.position_m:g} m is closer than "
                 f"{options.min_end_margin_m:g} m to an end of the {route.length_m:g} m route"
@@ -260,7 +269,9 @@ def _layout(route: Route, half_depth_m: float, options: NetgenOptions) -> list[_
         kind: Literal["signal", "stop"] = "signal" if isinstance(item, Signal) else "stop"
         center = item.position_m + half_depth_m
         nodes.append(_Node(item.id, center, kind))
-        zones.append((item.position_m - options.merge_margin_m, center + half_depth_m + options.merge_margin_m))
+        zones.append(
+            (item.position_m - options.merge_margin_m, center + half_depth_m + options.merge_margin_m)
+        )
     for k, b in enumerate(route.segment_end_m[:-1]):
         b = float(b)
         if any(lo <= b <= hi for lo, hi in zones):
@@ -308,7 +319,9 @@ def _write_plain(
         if n.kind in ("signal", "stop"):
             ids = {k: f"{n.id}.{k}" for k in ("north", "south")}
             for side, y in (("north", arm), ("south", -arm)):
-                ET.SubElement(nod, "node", {"id": ids[side], "x": f"{n.x_m:.4f}", "y": f"{y:.1f}", "z": f"{z:.4f}"})
+                ET.SubElement(
+                    nod, "node", {"id": ids[side], "x": f"{n.x_m:.4f}", "y": f"{y:.1f}", "z": f"{z:.4f}"}
+                )
             speed = f"{options.cross_speed_limit_mps:.4f}"
             item = Intersection(
                 id=n.id,
@@ -332,7 +345,7 @@ def _write_plain(
             intersections.append(item)
     east: list[str] = []
     west: list[str] = []
-    for k, (a, b) in enumerate(zip(nodes, nodes[1:], strict=False)):
+    for k, (a, b) in enumerate(itertools.pairwise(nodes)):
         x0 = a.x_m + (half_depth_m if a.kind in ("signal", "stop") else 0.0)
         x1 = b.x_m - (half_depth_m if b.kind in ("signal", "stop") else 0.0)
         speed = f"{_edge_speed_mps(route, x0, x1):.4f}"
@@ -422,7 +435,9 @@ def _write_tll(
             continue
         links = _links(root, item.id)
         if sorted(links) != list(range(len(links))) or not links:
-            raise SimulationError(f"the generated signal {item.id} has unexpected link indices {sorted(links)}")
+            raise SimulationError(
+                f"the generated signal {item.id} has unexpected link indices {sorted(links)}"
+            )
         cross_from = {item.north_in, item.south_in}
         plan = signal_plan(signals[item.id], options)
         logic = ET.SubElement(
@@ -497,14 +512,16 @@ def _parse_tree(net_file: Path) -> ET.ElementTree:
         raise SimulationError(f"cannot read the generated network {net_file}: {exc}") from None
 
 
-def _build_into(scenario: Scenario, folder: Path, options: NetgenOptions, bin_dir: Path | None) -> SumoNetwork:
+def _build_into(
+    scenario: Scenario, folder: Path, options: NetgenOptions, bin_dir: Path | None
+) -> SumoNetwork:
     route = Route.from_scenario(scenario)
     _check_spacing(route, options)
     if not route.intersections():
         east, west, inters = _write_plain(route, _layout(route, 0.0, options), folder, options, 0.0)
         net_file = _netconvert(folder, options, bin_dir, tll=False)
-        _fix_arterial_elevation(net_file, route, options)
-        return _network(route, folder, net_file, east, west, inters)
+        root = _fix_arterial_elevation(net_file, route, options)
+        return _network(route, folder, net_file, east, west, inters, root)
     # Pass 1: junction centres at the stop lines, to measure the junction depth and the TLS link indices.
     first = route.intersections()[0]
     east, west, inters = _write_plain(route, _layout(route, 0.0, options), folder, options, 0.0)
@@ -519,7 +536,7 @@ def _build_into(scenario: Scenario, folder: Path, options: NetgenOptions, bin_di
     _write_tll(route, root, inters, folder, options)
     net_file = _netconvert(folder, options, bin_dir, tll=True)
     root = _fix_arterial_elevation(net_file, route, options)
-    net = _network(route, folder, net_file, east, west, inters)
+    net = _network(route, folder, net_file, east, west, inters, root)
     for item in net.intersections:
         err = _lane_end_x(root, item.east_in) - item.position_m
         if abs(err) > 0.05:
@@ -532,7 +549,13 @@ def _build_into(scenario: Scenario, folder: Path, options: NetgenOptions, bin_di
 
 
 def _network(
-    route: Route, folder: Path, net_file: Path, east: list[str], west: list[str], inters: list[Intersection]
+    route: Route,
+    folder: Path,
+    net_file: Path,
+    east: list[str],
+    west: list[str],
+    inters: list[Intersection],
+    root: ET.Element,
 ) -> SumoNetwork:
     return SumoNetwork(
         folder=folder,
@@ -542,4 +565,5 @@ def _network(
         intersections=tuple(inters),
         length_m=route.length_m,
         lanes_per_direction=route.lanes_per_direction,
+        lane_count=sum(1 for _ in root.iter("lane")),
     )

@@ -169,6 +169,15 @@ class Route:
             out.flat[k] = lim[min(a, b) : max(a, b) + 1].min()
         return out
 
+    def next_speed_limit(self, s_m: float) -> tuple[float, float] | None:
+        """(position [m], limit [m/s]) of the next change of the speed limit after ``s_m``, or ``None``."""
+        i = int(self.segment_index(s_m))
+        here = self.segment_speed_limit_mps[i]
+        for k in range(i + 1, len(self.segment_speed_limit_mps)):
+            if self.segment_speed_limit_mps[k] != here:
+                return float(self.segment_start_m[k]), float(self.segment_speed_limit_mps[k])
+        return None
+
     def grade_rad(self, s_m: ArrayLike) -> np.ndarray:
         """Grade at each position [rad] (constant within a segment)."""
         return self.segment_grade_rad[self.segment_index(s_m)]

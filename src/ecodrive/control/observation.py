@@ -6,6 +6,7 @@ simulation times [s] unless the name says otherwise.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -97,6 +98,10 @@ class Observation:
     """Speed limit at the ego's position [m/s]."""
     grade_rad: float = 0.0
     """Road grade at the ego [rad]."""
+    next_speed_limit_mps: float | None = None
+    """The next different speed limit ahead, from the map [m/s]; ``None`` if the limit does not change."""
+    next_speed_limit_distance_m: float = math.inf
+    """Distance to where that limit begins [m]."""
     route_length_m: float = 0.0
     """Length of the route [m] (the ego stops at its end)."""
     lead: LeadVehicle | None = None

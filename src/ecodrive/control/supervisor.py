@@ -143,6 +143,12 @@ class HighLevelController:
         j = self.params.jerk_limit_mps3 * dt
         if not emergency:
             a = min(max(a, self._a_prev - j), self._a_prev + j)
+        # the speed limit is a hard constraint: never exceed it at the end of the period
+        a = min(a, (obs.speed_limit_mps - obs.speed_mps) / dt)
+        if obs.next_speed_limit_mps is not None and obs.next_speed_limit_mps < obs.speed_mps:
+            d = obs.next_speed_limit_distance_m - obs.speed_mps * dt
+            if d < 50.0:
+                a = min(a, (obs.next_speed_limit_mps**2 - obs.speed_mps**2) / (2.0 * max(d, 0.05)))
         self._a_prev = a
         return Command(
             accel_mps2=a,

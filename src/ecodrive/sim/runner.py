@@ -13,14 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ecodrive.atomic import write_json
-from ecodrive.control.observation import (
-    LeadVehicle,
-    Neighbour,
-    Observation,
-    SpatMessage,
-    StopSignAhead,
-)
+from ecodrive.control.observation import Neighbour, Observation, StopSignAhead
 from ecodrive.control.supervisor import HighLevelController, MandatoryStop, ModeLogEntry
 from ecodrive.errors import SimulationError, UsageError
 from ecodrive.experiments.cases import Case
@@ -29,7 +25,8 @@ from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario
-from ecodrive.sim.backend import Backend, EgoControl, EgoView, OtherVehicle, RunSpec, SignalView
+from ecodrive.sim.backend import Backend, EgoControl, EgoView, OtherVehicle, RunSpec
+from ecodrive.v2x import SpatFaults, V2VChannel, V2VChannelParams, V2VMessage, lead_from_view, spat_from_views
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams, vehicle_from_spec
@@ -72,7 +69,9 @@ def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s:
     )
 
 
-def eco_cruise_profile(scenario: Scenario, route: Route, vehicle: VehicleParams, *, stop_at_signals: bool) -> Any:
+def eco_cruise_profile(
+    scenario: Scenario, route: Route, vehicle: VehicleParams, *, stop_at_signals: bool
+) -> Any:
     """The Eco-Cruise DP profile for a scenario (stops at STOP signs; at signals too for the paper's case 1)."""
     from ecodrive.optimize import DPConfig, solve_eco_cruise
 
@@ -85,7 +84,9 @@ def eco_cruise_profile(scenario: Scenario, route: Route, vehicle: VehicleParams,
         comfort_decel_mps2=c.comfort_decel_mps2,
     )
     fuel = get_fuel_model(c.fuel_model, vehicle)
-    return solve_eco_cruise(route, vehicle, fuel, cfg, stop_at_signals=stop_at_signals, stop_at_stop_signs=True)
+    return solve_eco_cruise(
+        route, vehicle, fuel, cfg, stop_at_signals=stop_at_signals, stop_at_stop_signs=True
+    )
 
 
 def make_backend(name: str) -> Backend:
@@ -101,46 +102,67 @@ def make_backend(name: str) -> Backend:
     raise UsageError(f"unknown backend {name!r} (known: sumo, kinematic)")
 
 
-def _spat(views: tuple[SignalView, ...], t_s: float, range_m: float) -> tuple[SpatMessage, ...]:
-    from ecodrive.v2x import spat_from_views
-
-    return spat_from_views(views, t_s, range_m)
-
-
 def _neighbour(o: OtherVehicle | None) -> Neighbour | None:
     return None if o is None else Neighbour(o.id, o.gap_m, o.speed_mps)
 
 
-def build_observation(view: EgoView, route: Route, params: ControllerParams, n_lanes: int) -> Observation:
-    """The controller's view of one step: sensing within range, SPaT within V2I range, V2V from equipped leads."""
-    lead = None
-    if view.lead is not None and view.lead.gap_m <= params.sensor_range_m:
-        o = view.lead
-        accel = o.accel_mps2 if (o.v2v and o.gap_m <= params.v2v_range_m) else None
-        lead = LeadVehicle(o.id, o.gap_m, o.speed_mps, accel)
-    stop = route.next_stop_sign(view.s_m - 0.5)
-    stop_ahead = StopSignAhead(stop.id, stop.position_m - view.s_m) if stop is not None else None
-    return Observation(
-        t_s=view.t_s,
-        s_m=view.s_m,
-        speed_mps=view.speed_mps,
-        accel_mps2=view.accel_mps2,
-        lane_index=view.lane_index,
-        n_lanes=n_lanes,
-        speed_limit_mps=float(route.speed_limit_mps(view.s_m)),
-        grade_rad=float(route.grade_rad(view.s_m)),
-        route_length_m=route.length_m,
-        lead=lead,
-        spat=_spat(view.signals, view.t_s, params.spat_range_m),
-        next_stop_sign=stop_ahead,
-        junction_clear=view.junction_clear,
-        left_leader=_neighbour(view.left_leader),
-        left_follower=_neighbour(view.left_follower),
-        right_leader=_neighbour(view.right_leader),
-        right_follower=_neighbour(view.right_follower),
-        lane_change_allowed_left=view.lane_index < n_lanes - 1,
-        lane_change_allowed_right=view.lane_index > 0,
-    )
+class ObservationBuilder:
+    """Turns the backend's ground truth into the controller's :class:`Observation`: the lead within sensor range,
+    its acceleration over the V2V channel (latency, loss), SPaT within V2I range, STOP signs from the map."""
+
+    def __init__(
+        self,
+        route: Route,
+        params: ControllerParams,
+        channel: V2VChannel | None = None,
+        spat_faults: SpatFaults | None = None,
+        seed: int = 0,
+    ) -> None:
+        self.route = route
+        self.params = params
+        self.channel = channel or V2VChannel(V2VChannelParams(), seed=seed)
+        self.spat_faults = spat_faults
+        self._rng = np.random.default_rng(seed + 7919)
+
+    def build(self, view: EgoView) -> Observation:
+        """The observation of one step."""
+        route, params = self.route, self.params
+        lead = None
+        if view.lead is not None and view.lead.gap_m <= params.sensor_range_m:
+            o = view.lead
+            if o.v2v and o.gap_m <= params.v2v_range_m:
+                self.channel.send(V2VMessage(o.id, view.t_s, o.speed_mps, o.accel_mps2))
+            lead = lead_from_view(o, self.channel.receive(o.id, view.t_s) if o.v2v else None, view.t_s)
+        stop = route.next_stop_sign(view.s_m - 0.5)
+        stop_ahead = StopSignAhead(stop.id, stop.position_m - view.s_m) if stop is not None else None
+        n_lanes = route.lanes_per_direction
+        spat = spat_from_views(
+            view.signals, view.t_s, params.spat_range_m, faults=self.spat_faults, rng=self._rng
+        )
+        nxt = route.next_speed_limit(view.s_m)
+        return Observation(
+            next_speed_limit_mps=nxt[1] if nxt else None,
+            next_speed_limit_distance_m=(nxt[0] - view.s_m) if nxt else math.inf,
+            t_s=view.t_s,
+            s_m=view.s_m,
+            speed_mps=view.speed_mps,
+            accel_mps2=view.accel_mps2,
+            lane_index=view.lane_index,
+            n_lanes=n_lanes,
+            speed_limit_mps=float(route.speed_limit_mps(view.s_m)),
+            grade_rad=float(route.grade_rad(view.s_m)),
+            route_length_m=route.length_m,
+            lead=lead,
+            spat=spat,
+            next_stop_sign=stop_ahead,
+            junction_clear=view.junction_clear,
+            left_leader=_neighbour(view.left_leader),
+            left_follower=_neighbour(view.left_follower),
+            right_leader=_neighbour(view.right_leader),
+            right_follower=_neighbour(view.right_follower),
+            lane_change_allowed_left=view.lane_index < n_lanes - 1,
+            lane_change_allowed_right=view.lane_index > 0,
+        )
 
 
 def build_controller(
@@ -208,6 +230,8 @@ def run_case(
     gui: bool = False,
     work_dir: Path | None = None,
     fuel_model: str = DEFAULT_FUEL_MODEL,
+    v2v_channel: V2VChannelParams | None = None,
+    spat_faults: SpatFaults | None = None,
 ) -> RunResult:
     """Run one case on one scenario and return its trace and summary."""
     route = Route.from_scenario(scenario)
@@ -238,7 +262,16 @@ def run_case(
     dt = spec.step_length_s
     params = controller_params(scenario, vehicle, dt)
     fuel: FuelModel = get_fuel_model(fuel_model, vehicle)
-    controller = build_controller(case, scenario, route, vehicle, params) if case.driver == "ecodrive" else None
+    controller = (
+        build_controller(case, scenario, route, vehicle, params) if case.driver == "ecodrive" else None
+    )
+    observer = ObservationBuilder(
+        route,
+        params,
+        V2VChannel(v2v_channel or V2VChannelParams(), seed=run_seed),
+        spat_faults,
+        seed=run_seed,
+    )
     trace = Trace()
     collisions: set[tuple[str, str]] = set()
     be.start(spec)
@@ -253,7 +286,9 @@ def run_case(
                 break
             if not view.entered:
                 if t_enter is None and view.t_s > scenario.ego.depart_s + MAX_WAIT_FOR_ENTRY_S:
-                    raise SimulationError(f"the ego could not enter the network within {MAX_WAIT_FOR_ENTRY_S:g} s")
+                    raise SimulationError(
+                        f"the ego could not enter the network within {MAX_WAIT_FOR_ENTRY_S:g} s"
+                    )
                 be.advance()
                 continue
             if t_enter is None:
@@ -268,7 +303,7 @@ def run_case(
             obs = None
             override = False
             if controller is not None:
-                obs = build_observation(view, route, params, route.lanes_per_direction)
+                obs = observer.build(view)
                 cmd = controller.step(obs)
                 _, v_new, a = dynamics.step(vehicle, view.s_m, view.speed_mps, cmd.accel_mps2, grade, dt)
                 be.apply(EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction))
@@ -307,4 +342,3 @@ def run_case(
     log = list(controller.log) if controller is not None else []
     summary["mode_changes"] = len(log)
     return RunResult(summary=summary, trace=trace, mode_log=log, departures=departures)
-

@@ -91,10 +91,18 @@ def jit_willans_rate(v: float, a: float, sin_g: float, cos_g: float, p: np.ndarr
 
 
 @numba.njit(cache=True)
-def _rate_array(fn: Any, v: np.ndarray, a: np.ndarray, g: np.ndarray, p: np.ndarray) -> np.ndarray:
+def _paper_rate_array(v: np.ndarray, a: np.ndarray, g: np.ndarray, p: np.ndarray) -> np.ndarray:
     out = np.empty(v.shape[0])
     for i in range(v.shape[0]):
-        out[i] = fn(v[i], a[i], math.sin(g[i]), math.cos(g[i]), p)
+        out[i] = jit_paper_rate(v[i], a[i], math.sin(g[i]), math.cos(g[i]), p)
+    return out
+
+
+@numba.njit(cache=True)
+def _willans_rate_array(v: np.ndarray, a: np.ndarray, g: np.ndarray, p: np.ndarray) -> np.ndarray:
+    out = np.empty(v.shape[0])
+    for i in range(v.shape[0]):
+        out[i] = jit_willans_rate(v[i], a[i], math.sin(g[i]), math.cos(g[i]), p)
     return out
 
 
@@ -121,6 +129,7 @@ class FuelModel(Protocol):
 class _JitFuelModel:
     name = "base"
     _fn: Any = None
+    _array_fn: Any = None
 
     def __init__(self, vehicle: VehicleParams) -> None:
         self.vehicle = vehicle
@@ -137,8 +146,13 @@ class _JitFuelModel:
             np.asarray(speed_mps, float), np.asarray(accel_mps2, float), np.asarray(grade_rad, float)
         )
         shape = v.shape
-        out = _rate_array(
-            self.jit_rate,
+        if v.size == 1:
+            p = self.jit_params()
+            g0 = float(g.ravel()[0])
+            return np.asarray(
+                self.jit_rate(float(v.ravel()[0]), float(a.ravel()[0]), math.sin(g0), math.cos(g0), p)
+            ).reshape(shape)
+        out = type(self)._array_fn(
             np.ascontiguousarray(v.ravel()),
             np.ascontiguousarray(a.ravel()),
             np.ascontiguousarray(g.ravel()),
@@ -155,6 +169,7 @@ class PaperFuelModel(_JitFuelModel):
 
     name = "paper"
     _fn = jit_paper_rate
+    _array_fn = _paper_rate_array
 
     def jit_params(self) -> np.ndarray:
         return np.array(_base_params(self.vehicle), dtype=np.float64)
@@ -173,6 +188,7 @@ class WillansFuelModel(_JitFuelModel):
 
     name = "willans"
     _fn = jit_willans_rate
+    _array_fn = _willans_rate_array
 
     def __init__(
         self,

@@ -59,16 +59,17 @@ def test_failing_netconvert_is_reported_with_its_output(tmp_path: Path) -> None:
     assert not any((tmp_path / "work").glob("*/network.json"))  # nothing half-built is left in the cache
 
 
-def test_corrupt_cached_network_fails_to_start_and_sumo_recovers(tmp_path: Path) -> None:
+def test_corrupt_cached_network_is_reported_and_the_next_run_works(tmp_path: Path) -> None:
     spec = _spec(tmp_path)
     net = build_network(spec.scenario, tmp_path)
     good = net.net_file.read_text()
     net.net_file.write_text("<net><edge id='broken'")
     backend = SumoBackend()
-    with pytest.raises(SimulationError, match="SUMO failed to start"):
+    with pytest.raises(SimulationError, match="checking the SUMO inputs: sumo failed") as err:
         backend.start(spec)
+    assert str(net.folder) in str(err.value)
     net.net_file.write_text(good)
-    backend.start(spec)  # libsumo was left usable
+    backend.start(spec)  # libsumo was never started on the broken file: still usable
     try:
         backend.advance()
         assert backend.read().t_s == pytest.approx(0.1)

@@ -43,7 +43,7 @@ Figure 8. On the flat, the minimiser of (fuel rate + w) / v for the midsize seda
 with w = 0, 15.6 m/s (35 mph) with w = 0.25 g/s, 20.1 m/s (45 mph, arlington's highest limit) with 0.62 g/s
 and 21.7 m/s with 0.8 g/s. The DP cruises below that minimiser where the kinetic energy of speeding up would
 be lost at the next stop or lower limit: with 0.8 g/s the arlington profile (STOP sign only, 2 m / 0.1 m/s
-grid) cruises 0.5 m/s below the limits on average and never more than 1.0 m/s (2.3 mph) below, using 2.7 %
+grid) cruises 0.5 m/s below the limits on average and at most 1.02 m/s (2.3 mph) below, using 2.7 %
 less fuel than driving at the limits (305.9 g vs 314.5 g, 463 s vs 455 s). With 0.25 g/s it would cruise at
 14.9 m/s (33 mph) in the 45 mph zones. As a price, 0.8 g/s is 2.9 kg (3.9 L) of fuel per hour, well below
 common values of travel time."""

@@ -35,7 +35,7 @@ from ecodrive.control.observation import SignalProgram, SignalState
 from ecodrive.errors import SimulationError
 from ecodrive.sim.backend import EGO_ID, EgoControl, EgoView, OtherVehicle, RunSpec, SignalView
 from ecodrive.sim.sumo import demand as dm
-from ecodrive.sim.sumo.binaries import INSTALL_HINT, find_binary
+from ecodrive.sim.sumo.binaries import INSTALL_HINT, find_binary, run_tool
 from ecodrive.sim.sumo.netgen import NetgenOptions, SumoNetwork, build_network, default_cache_root
 
 T = TypeVar("T")
@@ -207,6 +207,7 @@ class SumoBackend:
         self._spec, self._net = spec, net
         self._stop_edges = {i.east_in: i.id for i in net.intersections if i.kind == "stop"}
         self._stop_line_m = {i.id: i.position_m for i in net.intersections}
+        self._preflight(args, net)
         if spec.gui or self.use_traci:
             self._start_traci(args)
         else:
@@ -219,6 +220,17 @@ class SumoBackend:
             raise SimulationError(
                 f"the SUMO network lacks the signals {sorted(missing)}: delete {net.folder}"
             )
+
+    def _preflight(self, args: list[str], net: SumoNetwork) -> None:
+        """Load the run's inputs once with the ``sumo`` program (``--end 0``) so that a broken input is reported
+        with SUMO's own message: libsumo may crash the whole process on a file it cannot load."""
+        exe = find_binary("sumo", self.bin_dir)
+        try:
+            run_tool([str(exe), *args[1:], "--end", "0"], "checking the SUMO inputs", cwd=net.folder, timeout_s=120)
+        except SimulationError as exc:
+            raise SimulationError(
+                f"{exc}\n(inputs in {net.folder}; delete that folder to rebuild the network and demand)"
+            ) from None
 
     def _start_libsumo(self, args: list[str]) -> None:
         try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +25,9 @@ DT = 0.1
 
 def _spec(sc: Scenario, work: Path, **kw: Any) -> RunSpec:
     base: dict[str, Any] = {"seed": 42, "with_traffic": False, "work_dir": work}
-    return RunSpec(scenario=sc, route=Route.from_scenario(sc), vehicle=get_preset("midsize_sedan"), **(base | kw))
+    return RunSpec(
+        scenario=sc, route=Route.from_scenario(sc), vehicle=get_preset("midsize_sedan"), **(base | kw)
+    )
 
 
 @dataclass
@@ -48,13 +51,17 @@ def sumo_driven(tmp_path_factory: pytest.TempPathFactory) -> SumoDrivenRun:
     for item in net.intersections:
         if item.kind == "signal":
             controlled = libsumo.trafficlight.getControlledLinks(item.id)
-            link[item.id] = next(i for i, links in enumerate(controlled) if links[0][0] == f"{item.east_in}_0")
+            link[item.id] = next(
+                i for i, links in enumerate(controlled) if links[0][0] == f"{item.east_in}_0"
+            )
     run = SumoDrivenRun(views=[], raw_states={k: [] for k in link})
     try:
         for _ in range(int(1500 / DT)):
             view = backend.read()
             run.views.append(view)
-            run.raw_next_tls.append(libsumo.vehicle.getNextTLS("ego") if view.entered and not view.arrived else ())
+            run.raw_next_tls.append(
+                libsumo.vehicle.getNextTLS("ego") if view.entered and not view.arrived else ()
+            )
             for tls, k in link.items():
                 run.raw_states[tls].append((view.t_s, libsumo.trafficlight.getRedYellowGreenState(tls)[k]))
             if view.arrived:
@@ -73,10 +80,14 @@ def test_sumo_driven_ego_enters_on_time_and_completes_the_route(sumo_driven: Sum
     assert all(not v.entered for v in views if v.t_s <= sc.ego.depart_s)
     assert first.t_s == pytest.approx(sc.ego.depart_s + DT)
     assert first.speed_mps == 0.0 and first.lane_index == sc.ego.lane_index
-    assert first.s_m == pytest.approx(get_preset("midsize_sedan").length_m, abs=0.2)  # SUMO's "base" departure
+    assert first.s_m == pytest.approx(
+        get_preset("midsize_sedan").length_m, abs=0.2
+    )  # SUMO's "base" departure
     assert views[-1].arrived and views[-1].s_m == pytest.approx(sc.length_m)
     driving = [v for v in views if v.entered and not v.arrived]
-    assert driving[-1].s_m > sc.length_m - driving[-1].speed_mps * DT - 0.1  # last reading within one step of the end
+    assert (
+        driving[-1].s_m > sc.length_m - driving[-1].speed_mps * DT - 0.1
+    )  # last reading within one step of the end
     assert np.all(np.diff([v.s_m for v in driving]) >= -1e-9)
     assert not any(v.collisions for v in views)
 
@@ -154,7 +165,9 @@ STRAIGHT = {
 }
 
 
-def _drive(backend: SumoBackend, policy: Any, max_t_s: float = 300.0) -> list[tuple[EgoView, EgoControl | None]]:
+def _drive(
+    backend: SumoBackend, policy: Any, max_t_s: float = 300.0
+) -> list[tuple[EgoView, EgoControl | None]]:
     """read -> policy(view) -> apply -> advance until the ego arrives; returns (view, control) pairs."""
     out = []
     while True:
@@ -277,3 +290,43 @@ def test_read_and_apply_before_the_ego_enters_are_harmless(tmp_path: Path) -> No
         assert backend.departures() == []
     finally:
         backend.close()
+
+
+def test_all_way_stop_with_cross_traffic_waits_for_its_turn(tmp_path: Path) -> None:
+    sc = scenario_from_dict(
+        {
+            **STRAIGHT,
+            "route": {**STRAIGHT["route"], "lanes_per_direction": 1},
+            "traffic": {"arterial_veh_per_hour": 300, "cross_veh_per_hour": 600, "seed": 1},
+            "ego": {"depart_s": 60.0},
+        }
+    )
+    log: dict[str, Any] = {}
+    backend = SumoBackend()
+    backend.start(_spec(sc, tmp_path, seed=1, with_traffic=True, max_time_s=600.0))
+    try:
+        trace = _drive(backend, _stop_sign_policy(400.0, 5.0, log), max_t_s=400.0)
+    finally:
+        backend.close()
+    assert log["stop_s_m"] == pytest.approx(399.7, abs=0.05)
+    assert not all(log["clear"])  # cross traffic had the right of way at some point while the ego waited
+    assert trace[-1][0].arrived
+    assert not any(v.collisions for v, _ in trace)
+
+
+def test_glosa_device_equips_a_sumo_driven_ego(tmp_path: Path) -> None:
+    from ecodrive.sim.backend import GlosaOptions
+
+    sc = load_scenario("arlington")
+
+    def stops(glosa: GlosaOptions | None) -> int:
+        backend = SumoBackend()
+        backend.start(_spec(sc, tmp_path, ego_driver="sumo", glosa=glosa))
+        try:
+            trace = _drive(backend, lambda _v: None, max_t_s=1500.0)
+        finally:
+            backend.close()
+        speeds = [v.speed_mps for v, _ in trace if v.entered and not v.arrived and v.s_m > 10.0]
+        return sum(1 for a, b in itertools.pairwise(speeds) if a >= 0.1 > b)
+
+    assert stops(GlosaOptions(range_m=500.0, min_speed_mps=5.0)) < stops(None)

@@ -22,7 +22,9 @@ from ecodrive.sim.sumo.netgen import Intersection, SumoNetwork
 
 
 def _network(tmp: Path = Path("/nonexistent")) -> SumoNetwork:
-    inter = Intersection("tl1", "signal", 500.0, 507.2, "tl1.n.in", "tl1.n.out", "tl1.s.in", "tl1.s.out", "E.0", "E.1")
+    inter = Intersection(
+        "tl1", "signal", 500.0, 507.2, "tl1.n.in", "tl1.n.out", "tl1.s.in", "tl1.s.out", "E.0", "E.1"
+    )
     return SumoNetwork(
         folder=tmp,
         net_file=tmp / "net.net.xml",
@@ -35,7 +37,9 @@ def _network(tmp: Path = Path("/nonexistent")) -> SumoNetwork:
     )
 
 
-TRAFFIC = TrafficSpec(arterial_veh_per_hour=900, cross_veh_per_hour=200, v2v_share=0.6, erratic_share=0.3, seed=7)
+TRAFFIC = TrafficSpec(
+    arterial_veh_per_hour=900, cross_veh_per_hour=200, v2v_share=0.6, erratic_share=0.3, seed=7
+)
 
 
 def test_same_seed_same_traffic_other_seed_other_traffic() -> None:

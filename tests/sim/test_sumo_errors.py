@@ -31,7 +31,9 @@ TINY = {
 def _spec(work: Path, sc: Scenario | None = None, **kw: Any) -> RunSpec:
     sc = sc or scenario_from_dict(TINY)
     base: dict[str, Any] = {"seed": 1, "with_traffic": False, "work_dir": work}
-    return RunSpec(scenario=sc, route=Route.from_scenario(sc), vehicle=get_preset("midsize_sedan"), **(base | kw))
+    return RunSpec(
+        scenario=sc, route=Route.from_scenario(sc), vehicle=get_preset("midsize_sedan"), **(base | kw)
+    )
 
 
 def test_missing_sumo_installation_is_reported_with_the_variable_to_fix(

@@ -72,14 +72,18 @@ def test_arterial_spans_the_route_with_its_lanes(which: str, request: pytest.Fix
 
 
 @pytest.mark.parametrize("which", ["arlington", "small"])
-def test_eastbound_length_along_lanes_is_the_3d_route_length(which: str, request: pytest.FixtureRequest) -> None:
+def test_eastbound_length_along_lanes_is_the_3d_route_length(
+    which: str, request: pytest.FixtureRequest
+) -> None:
     _sc, route, net = request.getfixturevalue(which)
     root = ET.parse(net.net_file).getroot()
     lanes = _lanes(net)
     vias = {
         con.get("via")
         for con in root.iter("connection")
-        if con.get("from") in net.eastbound_edges and con.get("fromLane") == "0" and con.get("to") in net.eastbound_edges
+        if con.get("from") in net.eastbound_edges
+        and con.get("fromLane") == "0"
+        and con.get("to") in net.eastbound_edges
     }
     total = sum(float(lanes[f"{e}_0"].get("length", "0")) for e in net.eastbound_edges)
     total += sum(float(lanes[v].get("length", "0")) for v in vias if v)
@@ -120,7 +124,9 @@ def test_speed_limits_match_the_route_away_from_junctions(which: str, request: p
             for s in np.arange(xs.min() + margin, xs.max() - margin, 25.0):
                 if np.any(np.abs(route.segment_end_m - s) < margin) or np.any(np.abs(centres - s) < 20.0):
                     continue
-                assert float(lane.get("speed", "0")) == pytest.approx(float(route.speed_limit_mps(s)), abs=1e-3)
+                assert float(lane.get("speed", "0")) == pytest.approx(
+                    float(route.speed_limit_mps(s)), abs=1e-3
+                )
                 samples += 1
     assert samples > 100
 

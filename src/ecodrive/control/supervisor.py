@@ -1,27 +1,84 @@
 """The High Level controller: a state machine over the driving modes (the paper's Figures 6, 7 and 9).
 
-Every mode computes its recommendation each step (they run simultaneously); the controller picks one, smooths the
-change through the Transition State where the recommended speed jumps, passes the result through the safety layer
-and returns a :class:`~ecodrive.control.observation.Command`. Every mode change is logged with its reason.
+Every mode that applies computes its recommendation each step (they run simultaneously); the controller picks:
+
+- **road modes** (no traffic, Figure 6): Eco-Cruise by default; Pass-at-Green when a signal is in SPaT range and a
+  pass in green is feasible, otherwise Eco-Approach (glide to the next green or stop at the line), then
+  Eco-Departure at green; Eco-Stop at a STOP sign (stop, wait, Eco-Departure when the junction gives the ego its
+  turn); after a V2I manoeuvre the Transition State (Speed-Up / Speed-Down, eq. 17-20) brings the speed back to
+  Eco-Cruise without a jump. For the paper's case 1 the Eco-Cruise profile itself stops at every signal and the
+  controller only waits for green.
+- **car following** (Figure 7): when the lead is closer than ``follow_enter_gap_m`` (50 m, section 4; left again
+  beyond ``follow_exit_gap_m``): ACC (lead without V2V), CACC (V2V lead) or Eco-CACC (erratic V2V lead), or the
+  one mode a case fixes. The command is the lower of the road mode's and car following's accelerations, so the ego
+  follows a lead and stops behind it at a red light, and no V2I plan pushes it closer than car following allows.
+- **Lane Change** when the lead is erratic or too slow and a change is safe (gap acceptance).
+- the **safety layer** beneath everything: emergency braking up to the vehicle's limit overrides any mode.
+
+Every mode change is logged with its reason; the active mode is the trace's ``mode`` column.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 from ecodrive.control.observation import Command, Observation
+from ecodrive.control.safety import SafetyLayer
 from ecodrive.control.stopping import STOPPED_SPEED_MPS, stop_accel_mps2
+from ecodrive.modes.acc import AccMode
 from ecodrive.modes.base import ControllerParams, SpeedReference
+from ecodrive.modes.cacc import CaccMode
+from ecodrive.modes.eco_approach import EcoApproach
+from ecodrive.modes.eco_cacc import EcoCaccMode
 from ecodrive.modes.eco_cruise import EcoCruise
+from ecodrive.modes.eco_departure import EcoDeparture
+from ecodrive.modes.eco_stop import EcoStop
+from ecodrive.modes.lane_change import GapAcceptanceParams, LaneChangeMode, decide_lane_change
+from ecodrive.modes.leader_monitor import LeaderMonitor
+from ecodrive.modes.pass_at_green import PassAtGreen
+from ecodrive.modes.transition import TransitionState
 from ecodrive.vehicle.params import VehicleParams
 
 STOPPING_ZONE_EXTRA_M = 3.0
-"""The terminal stop law takes over this far before the comfort braking distance of a mandatory stop [m]."""
+"""Case 1: the terminal stop law takes over this far before the comfort braking distance of a stop [m]."""
+SPEED_LIMIT_BRAKE_ONSET_MPS2 = 0.3
+"""When the ego is faster than the Eco-Cruise profile (after PaG, say), a lower speed limit ahead starts to bind
+once reaching it needs this deceleration; the ego then slows at that nearly constant rate and meets the limit at
+its sign without a jerk. On the profile the limit binds only at the comfort deceleration (the profile already
+obeys it) [m/s^2]."""
+CarFollowing = Literal["acc", "cacc", "eco-cacc", "auto"]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Which modes a case lets the controller use."""
+
+    stop_at_all_signals: bool = False
+    """The paper's case 1: the Eco-Cruise profile stops at every signal; no SPaT-based modes."""
+    v2i: bool = True
+    """Pass-at-Green, Eco-Approach, Eco-Departure and Eco-Stop."""
+    car_following: CarFollowing | None = None
+    """Car following with one fixed mode, or ``"auto"`` (Figure 7's choice by the lead's V2V and behaviour)."""
+    lane_change: bool = False
+    """Lane Change mode for erratic or slow leaders."""
+    follow_enter_gap_m: float = 50.0
+    """Car following starts when the lead is closer than this (the paper's section 4) [m]."""
+    follow_exit_gap_m: float = 60.0
+    """Car following ends when the lead is farther than this (hysteresis) [m]."""
+    transition_trigger_mps: float = 1.0
+    """A return to Eco-Cruise with a speed difference above this uses the Transition State [m/s]."""
+    transition_done_mps: float = 0.3
+    """The Transition State ends early when the speed is this close to the Eco-Cruise speed [m/s]."""
+    transition_gain_per_s: float = 1.0
+    """Feedback gain tracking the Transition State's speed [1/s]."""
+    lane_change_min_distance_to_intersection_m: float = 80.0
+    """No lane change is started closer than this to a signal or STOP sign [m]."""
 
 
 @dataclass(frozen=True)
 class MandatoryStop:
-    """A place where the ego must come to a full stop: a signal (case 1), a STOP sign, or the route's end."""
+    """A place where the ego must come to a full stop: a signal (case 1), a STOP sign (case 1), the route's end."""
 
     id: str
     position_m: float
@@ -44,30 +101,67 @@ class ModeLogEntry:
 class _StopState:
     stop: MandatoryStop
     stopped_since_s: float | None = None
-    released: bool = False
 
 
 @dataclass
 class HighLevelController:
-    """Eco-Cruise with mandatory stops (the paper's case 1). Later layers add V2I and V2V modes."""
+    """The state machine of Figures 6, 7 and 9 (see the module docstring)."""
 
     reference: SpeedReference
+    """The Eco-Cruise DP profile."""
     params: ControllerParams
     vehicle: VehicleParams
+    config: ControllerConfig = field(default_factory=ControllerConfig)
     stops: tuple[MandatoryStop, ...] = ()
+    """Mandatory stops the controller handles itself (case 1's signals and STOP sign, and the route's end)."""
     log: list[ModeLogEntry] = field(default_factory=list)
+    safety_log: list[dict[str, float | str]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.eco_cruise = EcoCruise(self.reference, self.params)
+        p, v, ref = self.params, self.vehicle, self.reference
+        self.eco_cruise = EcoCruise(ref, p)
+        self.pag = PassAtGreen(p, v, ref)
+        self.eco_approach = EcoApproach(p, v)
+        self.eco_departure = EcoDeparture(p, v, ref)
+        self.eco_stop = EcoStop(p, v)
+        self.acc = AccMode(p, v, reference=ref)
+        self.cacc = CaccMode(p, v, reference=ref)
+        self.eco_cacc = EcoCaccMode(p, v, reference=ref)
+        self.monitor = LeaderMonitor(p)
+        self.lane_mode = LaneChangeMode(p, v, reference=ref)
+        self.gap_params = GapAcceptanceParams()
+        self.safety = SafetyLayer(p, v)
         self.reset()
 
+    # ---- bookkeeping -------------------------------------------------------------------------------------------
     def reset(self) -> None:
         """Start a new run."""
+        for m in (
+            self.pag,
+            self.eco_approach,
+            self.eco_departure,
+            self.eco_stop,
+            self.acc,
+            self.cacc,
+            self.eco_cacc,
+            self.monitor,
+        ):
+            m.reset()
+        self.lane_mode.cancel()
         self._stop_idx = 0
         self._stop_state: _StopState | None = None
         self._mode = "start"
         self._a_prev = 0.0
+        self._road_phase = "cruise"
+        """cruise | pag | approach | departure | departure-dp | eco-stop"""
+        self._signal_id: str | None = None
+        self._stop_sign_done: str | None = None
+        self._crossing_stop_sign: str | None = None
+        self._transition: TransitionState | None = None
+        self._following = False
+        self._cf_mode_name: str | None = None
         self.log.clear()
+        self.safety_log.clear()
 
     @property
     def mode(self) -> str:
@@ -79,14 +173,15 @@ class HighLevelController:
             self.log.append(ModeLogEntry(obs.t_s, obs.s_m, self._mode, mode, reason))
             self._mode = mode
 
+    # ---- mandatory stops (case 1, route end) ---------------------------------------------------------------------
     def _next_stop(self, s_m: float) -> MandatoryStop | None:
-        while self._stop_idx < len(self.stops) and self._stop_state is None:
+        if self._stop_state is not None:
+            return self._stop_state.stop
+        while self._stop_idx < len(self.stops):
             st = self.stops[self._stop_idx]
             if st.position_m > s_m - 1.0:
                 return st
             self._stop_idx += 1
-        if self._stop_state is not None:
-            return self._stop_state.stop
         return None
 
     def _release_ok(self, obs: Observation, st: _StopState) -> bool:
@@ -98,61 +193,277 @@ class HighLevelController:
         for msg in obs.spat:
             if msg.signal_id == st.stop.id:
                 return msg.state == "G"
-        return False  # no SPaT for a signal we are stopped at: stay stopped
+        return False  # no SPaT for the signal the ego waits at: stay
 
+    def _mandatory(self, obs: Observation) -> tuple[float, str, str, bool, float] | None:
+        """(accel, mode, reason, emergency, v_ref) while a mandatory stop is being made, else None."""
+        stop = self._next_stop(obs.s_m)
+        if stop is None:
+            return None
+        d = stop.position_m - obs.s_m
+        st = self._stop_state
+        zone = obs.speed_mps**2 / (2 * self.params.comfort_decel_mps2) + STOPPING_ZONE_EXTRA_M
+        if st is None and d <= zone and self.reference.speed_at(obs.s_m + min(d, 5.0)) < obs.speed_mps + 0.5:
+            st = self._stop_state = _StopState(stop)
+        if st is None:
+            return None
+        if st.stopped_since_s is None and obs.speed_mps < STOPPED_SPEED_MPS and d < 0.6:
+            st.stopped_since_s = obs.t_s
+        if st.stopped_since_s is None:
+            a = stop_accel_mps2(obs.speed_mps, d)
+            rec = self.eco_cruise.update(obs, horizon_m=max(d, 0.01))
+            a = min(a, rec.accel_mps2) if d > 1.0 else a
+            return a, "eco-cruise", f"stopping at {stop.kind} {stop.id}", True, rec.speed_mps
+        if not self._release_ok(obs, st):
+            return (
+                -self.params.comfort_decel_mps2,
+                "stop-wait",
+                f"waiting at {stop.kind} {stop.id}",
+                True,
+                0.0,
+            )
+        self._stop_state = None
+        self._stop_idx += 1
+        if stop.kind == "stop_sign":
+            self._crossing_stop_sign = stop.id
+        return None
+
+    def _horizon_m(self, obs: Observation) -> float | None:
+        nxt = self._next_stop(obs.s_m + 0.01)
+        return None if nxt is None else max(nxt.position_m - obs.s_m, 0.01)
+
+    # ---- road modes (Figure 6) -----------------------------------------------------------------------------------
+    def _cruise(self, obs: Observation, reason: str) -> tuple[float, str, str, float]:
+        v_ec = float(self.reference.speed_at(obs.s_m))
+        tr = self._transition
+        if tr is not None:
+            if tr.done(obs.t_s) or abs(obs.speed_mps - v_ec) < self.config.transition_done_mps:
+                self._transition = None
+            else:
+                v_tr = tr.speed_at(obs.t_s)
+                a = tr.accel_at(obs.t_s) + self.config.transition_gain_per_s * (v_tr - obs.speed_mps)
+                mode = "speed-up" if tr.is_speed_up else "speed-down"
+                return (
+                    a,
+                    mode,
+                    f"Transition State from {tr.v_trig_mps:.1f} to {tr.v_target_mps:.1f} m/s",
+                    v_tr,
+                )
+        rec = self.eco_cruise.update(obs, horizon_m=self._horizon_m(obs))
+        return rec.accel_mps2, "eco-cruise", reason, rec.speed_mps
+
+    def _begin_transition(self, obs: Observation) -> None:
+        v_ec = float(self.reference.speed_at(obs.s_m))
+        if abs(obs.speed_mps - v_ec) > self.config.transition_trigger_mps:
+            self._transition = TransitionState(obs.speed_mps, v_ec, obs.t_s)
+        else:
+            self._transition = None
+
+    def _v2i(self, obs: Observation) -> tuple[float, str, str, float, bool]:
+        """(accel, mode, reason, v_ref, cross_junction) of the V2I layer."""
+        msg = obs.spat[0] if obs.spat else None
+        sign = obs.next_stop_sign
+        cross = False
+        if self._crossing_stop_sign is not None:
+            if sign is None or sign.id != self._crossing_stop_sign or sign.distance_m < -5.0:
+                self._crossing_stop_sign = None
+            else:
+                cross = True
+        # -- Eco-Departure in progress (after a red light or a STOP sign)
+        if self._road_phase == "departure":
+            pag_first = msg is not None and msg.signal_id != self._signal_id
+            if not pag_first:
+                rec = self.eco_departure.update(obs)
+                if self.eco_departure.finished(obs.t_s):
+                    self._road_phase = "cruise"
+                    self._begin_transition(obs)
+                else:
+                    return rec.accel_mps2, "eco-departure", rec.reason, rec.speed_mps, cross
+            else:
+                self._road_phase = "cruise"
+        if self._road_phase == "departure-dp":
+            v_ec = float(self.reference.speed_at(obs.s_m))
+            ramp_done = float(self.reference.accel_at(obs.s_m)) <= 0.05 and obs.speed_mps >= v_ec - 0.3
+            if ramp_done or (msg is not None and msg.distance_m < 150.0):
+                self._road_phase = "cruise"
+            else:
+                rec = self.eco_cruise.update(obs, horizon_m=self._horizon_m(obs))
+                return (
+                    rec.accel_mps2,
+                    "eco-departure",
+                    "DP departure from the STOP sign",
+                    rec.speed_mps,
+                    cross,
+                )
+        # -- STOP sign from the map, nearer than the next signal
+        sign_first = sign is not None and (msg is None or sign.distance_m < msg.distance_m)
+        if sign is not None and sign.id == self._stop_sign_done:
+            sign_first = False
+        if sign_first and sign is not None:
+            rec = self.eco_stop.update(obs)
+            if self.eco_stop.ready_to_depart:
+                if obs.junction_clear:
+                    self._stop_sign_done = sign.id
+                    self._crossing_stop_sign = sign.id
+                    # Eco-Departure along the DP profile, which starts from rest at the sign (the paper's DP
+                    # Eco-Departure)
+                    self._road_phase = "departure-dp"
+                    rec = self.eco_cruise.update(obs, horizon_m=self._horizon_m(obs))
+                    return (
+                        rec.accel_mps2,
+                        "eco-departure",
+                        "STOP sign: the junction is clear",
+                        rec.speed_mps,
+                        True,
+                    )
+                hold = -self.params.comfort_decel_mps2
+                return hold, "eco-stop", "STOP sign: waiting for the junction", 0.0, False
+            if rec.active:
+                self._road_phase = "eco-stop"
+                return rec.accel_mps2, "eco-stop", rec.reason, rec.speed_mps, cross
+        # -- a signal in SPaT range
+        if msg is not None and msg.distance_m > 0.0:
+            if msg.signal_id != self._signal_id:
+                self._signal_id = msg.signal_id
+                self.pag.reset()
+                self.eco_approach.reset()
+            if self._road_phase == "approach" and self.eco_approach.stopped_at_line(obs):
+                if msg.state == "G":
+                    self._road_phase = "departure"
+                    self.eco_departure.reset()
+                    rec = self.eco_departure.update(obs)
+                    return rec.accel_mps2, "eco-departure", "green: Eco-Departure", rec.speed_mps, cross
+                rec = self.eco_approach.update(obs)
+                return rec.accel_mps2, "eco-approach", rec.reason, 0.0, cross
+            pag = self.pag.update(obs)
+            if pag.active:
+                self._road_phase = "pag"
+                return pag.accel_mps2, "pass-at-green", pag.reason, pag.speed_mps, cross
+            rec = self.eco_approach.update(obs)
+            self._road_phase = "approach"
+            return rec.accel_mps2, "eco-approach", rec.reason, rec.speed_mps, cross
+        # -- nothing ahead: back to Eco-Cruise (through the Transition State after a manoeuvre)
+        if self._road_phase in ("pag", "approach", "eco-stop"):
+            self._begin_transition(obs)
+            self._road_phase = "cruise"
+        a, mode, reason, v_ref = self._cruise(obs, "no signal or STOP sign ahead")
+        return a, mode, reason, v_ref, cross
+
+    # ---- car following and lane change (Figure 7) ----------------------------------------------------------------
+    def _car_following(self, obs: Observation) -> tuple[float, str, str] | None:
+        cf = self.config.car_following
+        lead = obs.lead
+        if cf is None or lead is None:
+            self._following = False
+            return None
+        limit = self.config.follow_exit_gap_m if self._following else self.config.follow_enter_gap_m
+        if lead.gap_m > limit:
+            self._following = False
+            return None
+        self._following = True
+        if cf == "auto":
+            assess = self.monitor.last
+            if lead.accel_mps2 is None:
+                mode = self.acc
+            elif assess is not None and assess.erratic:
+                mode = self.eco_cacc
+            else:
+                mode = self.cacc
+        else:
+            mode = {"acc": self.acc, "cacc": self.cacc, "eco-cacc": self.eco_cacc}[cf]
+        if mode.name != self._cf_mode_name:
+            mode.reset()
+            self._cf_mode_name = mode.name
+        rec = mode.update(obs)
+        return rec.accel_mps2, mode.name, f"lead {lead.id} at {lead.gap_m:.1f} m ({rec.reason})"
+
+    def _near_intersection(self, obs: Observation) -> bool:
+        d = self.config.lane_change_min_distance_to_intersection_m
+        if obs.spat and obs.spat[0].distance_m < d:
+            return True
+        return obs.next_stop_sign is not None and -5.0 < obs.next_stop_sign.distance_m < d
+
+    def _lane_change(self, obs: Observation, v_ref: float) -> tuple[float, int, str] | None:
+        if not self.config.lane_change:
+            return None
+        lm = self.lane_mode
+        if lm.state == "changing":
+            rec = lm.update(obs)
+            if lm.state == "changing":
+                return rec.accel_mps2, lm.requested_lane_change, rec.reason
+            return None
+        assess = self.monitor.last
+        if assess is None or not (assess.erratic or assess.slow) or self._near_intersection(obs):
+            return None
+        decision = decide_lane_change(obs, self.gap_params, v_ref, leader_erratic=assess.erratic)
+        if decision.direction == 0:
+            return None
+        lm.begin(decision.direction, obs)
+        rec = lm.update(obs)
+        if lm.state != "changing":
+            return None
+        why = "erratic" if assess.erratic else "slow"
+        return rec.accel_mps2, lm.requested_lane_change, f"{why} leader: changing lanes ({rec.reason})"
+
+    # ---- the step -------------------------------------------------------------------------------------------------
     def step(self, obs: Observation) -> Command:
         """The command for this control step."""
-        stop = self._next_stop(obs.s_m)
         cross = False
-        if stop is not None:
-            d = stop.position_m - obs.s_m
-            st = self._stop_state
-            comfort = self.params.comfort_decel_mps2
-            zone = obs.speed_mps**2 / (2 * comfort) + STOPPING_ZONE_EXTRA_M
-            if st is None and d <= zone and self.reference.speed_at(obs.s_m + min(d, 5.0)) < obs.speed_mps + 0.5:
-                st = self._stop_state = _StopState(stop)
-            if st is not None:
-                if st.stopped_since_s is None and obs.speed_mps < STOPPED_SPEED_MPS and d < 0.6:
-                    st.stopped_since_s = obs.t_s
-                if st.stopped_since_s is None:
-                    a = stop_accel_mps2(obs.speed_mps, d)
-                    rec = self.eco_cruise.update(obs, horizon_m=max(d, 0.01))
-                    a = min(a, rec.accel_mps2) if d > 1.0 else a
-                    self._set_mode(obs, "eco-cruise", f"stopping at {stop.kind} {stop.id}")
-                    return self._finish(obs, a, rec.speed_mps, emergency=True)
-                if not self._release_ok(obs, st):
-                    self._set_mode(obs, "stop-wait", f"waiting at {stop.kind} {stop.id}")
-                    return self._finish(obs, -self.params.comfort_decel_mps2, 0.0, emergency=True)
-                # released: Eco-Departure along the DP profile
-                self._stop_state = None
-                self._stop_idx += 1
-                cross = stop.kind == "stop_sign"
-                self._set_mode(obs, "eco-cruise", f"departing {stop.kind} {stop.id}")
-        horizon = None
-        nxt = self._next_stop(obs.s_m + 0.01) if stop is None or self._stop_state is None else None
-        if nxt is not None:
-            horizon = max(nxt.position_m - obs.s_m, 0.01)
-        rec = self.eco_cruise.update(obs, horizon_m=horizon)
-        self._set_mode(obs, "eco-cruise", "following the DP profile")
-        return self._finish(obs, rec.accel_mps2, rec.speed_mps, cross_junction=cross)
-
-    def _finish(
-        self, obs: Observation, a: float, v_ref: float, *, emergency: bool = False, cross_junction: bool = False
-    ) -> Command:
+        emergency = False
+        mand = self._mandatory(obs)
+        if mand is not None:
+            a_road, mode, reason, emergency, v_ref = mand
+        elif self.config.stop_at_all_signals or not self.config.v2i:
+            if self._crossing_stop_sign is not None:
+                sign = obs.next_stop_sign
+                cross = sign is not None and sign.id == self._crossing_stop_sign and sign.distance_m > -5.0
+                if not cross:
+                    self._crossing_stop_sign = None
+            a_road, mode, reason, v_ref = self._cruise(obs, "following the DP profile")
+        else:
+            a_road, mode, reason, v_ref, cross = self._v2i(obs)
         dt = self.params.control_period_s
-        j = self.params.jerk_limit_mps3 * dt
         if not emergency:
-            a = min(max(a, self._a_prev - j), self._a_prev + j)
-        # the speed limit is a hard constraint: never exceed it at the end of the period
+            j = self.params.jerk_limit_mps3 * dt
+            a_road = min(max(a_road, self._a_prev - j), self._a_prev + j)
+        a = a_road
+        if self.config.car_following is not None and obs.lead is not None:
+            self.monitor.update(obs, reference_speed_mps=v_ref if v_ref == v_ref else None)
+        lane_change = 0
+        lc = self._lane_change(obs, float(self.reference.speed_at(obs.s_m)))
+        if lc is not None:
+            a_lc, lane_change, why = lc
+            if a_lc < a:
+                a, mode, reason = a_lc, "lane-change", why
+            elif mode in ("eco-cruise", "speed-up", "speed-down"):
+                mode, reason = "lane-change", why
+        cf = self._car_following(obs)
+        if cf is not None and cf[0] < a:
+            a, mode, reason = cf
+        # hard constraints from the map: never above the speed limit, here or where it drops ahead
         a = min(a, (obs.speed_limit_mps - obs.speed_mps) / dt)
         if obs.next_speed_limit_mps is not None and obs.next_speed_limit_mps < obs.speed_mps:
             d = obs.next_speed_limit_distance_m - obs.speed_mps * dt
-            if d < 50.0:
-                a = min(a, (obs.next_speed_limit_mps**2 - obs.speed_mps**2) / (2.0 * max(d, 0.05)))
+            a_req = (obs.next_speed_limit_mps**2 - obs.speed_mps**2) / (2.0 * max(d, 0.05))
+            above_profile = obs.speed_mps > float(self.reference.speed_at(obs.s_m)) + 0.5
+            onset = SPEED_LIMIT_BRAKE_ONSET_MPS2 if above_profile else self.params.comfort_decel_mps2
+            if a_req < -onset:
+                # never ask for more than reaching the new limit within one period
+                a = min(a, max(a_req, (obs.next_speed_limit_mps - obs.speed_mps) / dt))
+        safe = self.safety.apply(obs, a)
+        if safe.overridden:
+            self.safety_log.append(
+                {"t_s": obs.t_s, "s_m": obs.s_m, "cause": safe.cause, "accel_mps2": safe.accel_mps2}
+            )
+            reason = f"safety override: {safe.cause}"
+        a = safe.accel_mps2
+        self._set_mode(obs, mode, reason)
         self._a_prev = a
         return Command(
             accel_mps2=a,
             mode=self._mode,
-            cross_junction=cross_junction,
-            info={"v_ref_mps": v_ref},
+            lane_change=lane_change,
+            cross_junction=cross,
+            reason=reason,
+            info={"v_ref_mps": v_ref, "safety_override": 1.0 if safe.overridden else 0.0},
         )

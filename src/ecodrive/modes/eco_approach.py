@@ -32,7 +32,7 @@ from ecodrive.modes.pass_at_green import (
     green_windows,
     solve_decreasing,
 )
-from ecodrive.modes.profiles import JerkProfile, PlanTracker, TrackingParams, stop_at
+from ecodrive.modes.profiles import JerkProfile, PlanTracker, TrackingParams, settle_speed_mps, stop_at
 from ecodrive.vehicle.params import VehicleParams
 
 
@@ -95,8 +95,11 @@ def plan_glide(
     accel_max_mps2: float,
 ) -> ApproachPlan | None:
     """A glide that reaches the line as the first reachable green window opens (plus the margin) without going
-    below ``min_glide_speed_mps``; ``None`` if the ego would have to stop first."""
-    v_min, v_max = ap.min_glide_speed_mps, max(speed_limit_mps, ap.min_glide_speed_mps)
+    below ``min_glide_speed_mps`` nor above the current speed (speeding up is Pass-at-Green's business);
+    ``None`` if the ego would have to stop first."""
+    v_keep = settle_speed_mps(speed_mps, accel_mps2, params.jerk_limit_mps3)
+    v_min = ap.min_glide_speed_mps
+    v_max = max(min(speed_limit_mps, v_keep), v_min)
 
     def arrival(v_c: float) -> float:
         return cruise_profile(speed_mps, accel_mps2, v_c, params, accel_max_mps2).time_at_distance(distance_m)

@@ -391,8 +391,8 @@ def arrival_acceptable(
     """Whether a running plan's arrival still suits the latest SPaT: inside a green by ``keep_margin_s``, or,
     near the end of the green or on yellow, with the rear clearing the line ``yellow_clear_margin_s`` before
     red."""
-    if msg.state == "Y":
-        return rear_clear_s <= msg.min_end_time_s - pag.yellow_clear_margin_s
+    if msg.state == "Y" and rear_clear_s <= msg.min_end_time_s - pag.yellow_clear_margin_s:
+        return True  # clears the current yellow
     for w in green_windows(msg, t_s, pag.max_windows, pag.assumed_green_s):
         if arrival_s < w[0] + pag.keep_margin_s:
             continue

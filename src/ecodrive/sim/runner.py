@@ -17,7 +17,7 @@ import numpy as np
 
 from ecodrive.atomic import write_json
 from ecodrive.control.observation import Neighbour, Observation, StopSignAhead
-from ecodrive.control.supervisor import HighLevelController, MandatoryStop, ModeLogEntry
+from ecodrive.control.supervisor import ControllerConfig, HighLevelController, MandatoryStop, ModeLogEntry
 from ecodrive.errors import SimulationError, UsageError
 from ecodrive.experiments.cases import Case
 from ecodrive.modes.base import ControllerParams
@@ -168,14 +168,29 @@ class ObservationBuilder:
 def build_controller(
     case: Case, scenario: Scenario, route: Route, vehicle: VehicleParams, params: ControllerParams
 ) -> HighLevelController:
-    """The high-level controller a case asks for."""
+    """The high-level controller a case asks for, with its Eco-Cruise profile.
+
+    Case 1's profile stops at every signal and STOP sign and the controller only waits there; with V2I the profile
+    stops at STOP signs (the paper: Eco-Cruise "drives in a fuel economic manner around STOP signs") and the V2I
+    modes handle signals and signs.
+    """
     profile = eco_cruise_profile(scenario, route, vehicle, stop_at_signals=case.stop_at_all_signals)
-    stops: list[MandatoryStop] = [MandatoryStop(s.id, s.position_m, "stop_sign") for s in route.stop_signs]
-    if case.stop_at_all_signals:
-        stops += [MandatoryStop(s.id, s.position_m, "signal") for s in route.signals]
+    stops: list[MandatoryStop] = []
+    if not case.v2i:
+        stops += [MandatoryStop(s.id, s.position_m, "stop_sign") for s in route.stop_signs]
+        if case.stop_at_all_signals:
+            stops += [MandatoryStop(s.id, s.position_m, "signal") for s in route.signals]
     stops.append(MandatoryStop("end", route.length_m, "end"))
     stops.sort(key=lambda x: x.position_m)
-    return HighLevelController(reference=profile, params=params, vehicle=vehicle, stops=tuple(stops))
+    config = ControllerConfig(
+        stop_at_all_signals=case.stop_at_all_signals,
+        v2i=case.v2i,
+        car_following=case.car_following,
+        lane_change=case.lane_change,
+    )
+    return HighLevelController(
+        reference=profile, params=params, vehicle=vehicle, config=config, stops=tuple(stops)
+    )
 
 
 def _row(

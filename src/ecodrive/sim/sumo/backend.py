@@ -170,10 +170,8 @@ class SumoBackend:
             options=self.demand_options,
         )
 
-    def start(self, spec: RunSpec) -> None:
-        """Build (or load from cache) the network and demand, and start SUMO. Raises ``SimulationError``."""
-        self.close()
-        self._reset_run_state()
+    def command(self, spec: RunSpec) -> tuple[SumoNetwork, list[str]]:
+        """The network and the SUMO command line of a run (its inputs are built or taken from the cache)."""
         binary = find_binary("sumo-gui" if spec.gui else "sumo", self.bin_dir)
         net, route_files = self.files_for(spec)
         args = [
@@ -203,6 +201,13 @@ class SumoBackend:
         if spec.gui:
             args += ["--start", "true", "--quit-on-end", "true"]
         args += list(self.extra_sumo_args)
+        return net, args
+
+    def start(self, spec: RunSpec) -> None:
+        """Build (or load from cache) the network and demand, and start SUMO. Raises ``SimulationError``."""
+        self.close()
+        self._reset_run_state()
+        net, args = self.command(spec)
         self.sumo_args = args
         self._spec, self._net = spec, net
         self._stop_edges = {i.east_in: i.id for i in net.intersections if i.kind == "stop"}
@@ -226,7 +231,9 @@ class SumoBackend:
         with SUMO's own message: libsumo may crash the whole process on a file it cannot load."""
         exe = find_binary("sumo", self.bin_dir)
         try:
-            run_tool([str(exe), *args[1:], "--end", "0"], "checking the SUMO inputs", cwd=net.folder, timeout_s=120)
+            run_tool(
+                [str(exe), *args[1:], "--end", "0"], "checking the SUMO inputs", cwd=net.folder, timeout_s=120
+            )
         except SimulationError as exc:
             raise SimulationError(
                 f"{exc}\n(inputs in {net.folder}; delete that folder to rebuild the network and demand)"

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
+import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -337,12 +339,14 @@ def write_ego(ego: EgoSetup, network: SumoNetwork, path: Path) -> None:
 
 
 def _write_atomic(root: ET.Element, path: Path) -> None:
+    """Write an XML file through a private temporary file and a rename (concurrent runs may write the same file)."""
     ET.indent(root)
     text = ET.tostring(root, encoding="unicode") + "\n"
-    tmp = path.with_name(f".{path.name}.{hashlib.sha256(text.encode()).hexdigest()[:8]}.tmp")
     try:
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
+        with tempfile.NamedTemporaryFile("w", encoding="utf-8", dir=path.parent, prefix=f".{path.name}.",
+                                         suffix=".tmp", delete=False) as fh:  # fmt: skip
+            fh.write(text)
+        os.replace(fh.name, path)
     except OSError as exc:
         raise SimulationError(f"cannot write {path}: {exc}") from None
 

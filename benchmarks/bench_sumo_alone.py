@@ -1,10 +1,12 @@
-"""Wall time of SUMO alone versus SumoBackend with a per-step ego control loop (a plain script, not a timed test).
+"""Wall time of SUMO alone versus SumoBackend with a per-step ego control loop (a plain script, not a timed
+test).
 
 Both run the generated arlington network and background traffic (seed 42) for ``--end-s`` simulated seconds at
 0.1 s steps: first the ``sumo`` program on its own (same options as the backend, the ego driven by SUMO), then
-:class:`~ecodrive.sim.sumo.SumoBackend` (libsumo in this process) with a simple ecodrive-side loop at every step:
-``read()`` (ego, lead, neighbours, signals), a speed decision, ``apply()``, ``advance()``. The network and demand are
-built once before timing. Run: ``.venv/bin/python benchmarks/bench_sumo_alone.py [--end-s 1000] [--repeat 3]``.
+:class:`~ecodrive.sim.sumo.SumoBackend` (libsumo in this process) with a simple ecodrive-side loop at every
+step: ``read()`` (ego, lead, neighbours, signals), a speed decision, ``apply()``, ``advance()``. The network
+and demand are built once before timing. Run: ``.venv/bin/python benchmarks/bench_sumo_alone.py [--end-s 1000]
+[--repeat 3]``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from ecodrive.vehicle.params import get_preset
 
 
 def simple_control(view: EgoView, limit_mps: float) -> EgoControl:
-    """Speed limit, a 2 s gap to the lead and a stop before red or yellow lights (a stand-in for the controller)."""
+    """Speed limit, a 2 s gap to the lead and a stop before red or yellow lights (a stand-in for the
+    controller)."""
     target = min(limit_mps, view.speed_mps + 0.15)
     if view.lead is not None:
         target = min(target, max(0.0, (view.lead.gap_m - 5.0) / 2.0))
@@ -85,15 +88,11 @@ def main() -> None:
     t_alone = statistics.median(alone)
     t_loop = statistics.median(t for t, _n, _s in loops)
     _t, vehicles, steps = loops[0]
-    print(
-        f"arlington, seed 42, {opts.end_s:g} s simulated at 0.1 s ({steps} steps), {vehicles} background vehicles"
-    )
-    print(
-        f"sumo alone (binary):               {t_alone:6.2f} s   runs: {', '.join(f'{t:.2f}' for t in alone)}"
-    )
-    print(
-        f"SumoBackend + per-step ego loop:   {t_loop:6.2f} s   runs: {', '.join(f'{t:.2f}' for t, _n, _s in loops)}"
-    )
+    runs_alone = ", ".join(f"{t:.2f}" for t in alone)
+    runs_loop = ", ".join(f"{t:.2f}" for t, _n, _s in loops)
+    print(f"arlington, seed 42, {opts.end_s:g} s at 0.1 s ({steps} steps), {vehicles} background vehicles")
+    print(f"sumo alone (binary):               {t_alone:6.2f} s   runs: {runs_alone}")
+    print(f"SumoBackend + per-step ego loop:   {t_loop:6.2f} s   runs: {runs_loop}")
     print(f"ratio backend / sumo alone:        {t_loop / t_alone:6.2f}")
 
 

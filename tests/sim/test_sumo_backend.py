@@ -107,7 +107,8 @@ def test_sumo_slope_equals_route_grade(sumo_driven: SumoDrivenRun) -> None:
     for v in sumo_driven.views:
         if not v.entered or v.arrived:
             continue
-        # SUMO's slope is the pitch between the vehicle's front and back: compare where both are on one segment.
+        # SUMO's slope is the pitch between the vehicle's front and back: compare where both are on one
+        # segment.
         if np.any((bounds > v.s_m - length - 0.2) & (bounds < v.s_m + 0.2)):
             continue
         errors.append(v.extra["slope_deg"] - math.degrees(float(route.grade_rad(v.s_m))))
@@ -138,7 +139,8 @@ def test_signal_views_carry_state_switch_time_and_program(sumo_driven: SumoDrive
             sig = sigs[sv.signal_id]
             assert sv.state == sig.state_at(v.t_s)
             assert sv.next_switch_s == pytest.approx(v.t_s + sig.time_to_switch_s(v.t_s), abs=1e-6)
-            # Horizontal distance (like s_m); SUMO's own is along the 3-D lanes: longer by < 0.1 % on these grades.
+            # Horizontal distance (like s_m); SUMO's own is along the 3-D lanes: longer by < 0.1 % on these
+            # grades.
             assert sv.distance_m == pytest.approx(sig.position_m - v.s_m, abs=1e-6)
             assert 0.0 <= sumo_dist - sv.distance_m < 1e-3 * sv.distance_m + 0.01
             assert sv.program is not None
@@ -152,7 +154,8 @@ def test_signal_views_carry_state_switch_time_and_program(sumo_driven: SumoDrive
     assert seen > 5000
 
 
-# --- ecodrive drives the ego -------------------------------------------------------------------------------------
+# --- ecodrive drives the ego
+# -------------------------------------------------------------------------------------
 
 STRAIGHT = {
     "name": "straight",
@@ -186,7 +189,8 @@ def test_imposed_speeds_are_obeyed_literally_with_ballistic_positions(tmp_path: 
     limit = float(Route.from_scenario(sc).speed_limit_mps(0.0))
 
     def policy(v: EgoView) -> EgoControl:
-        # 0 -> 1.3 x the speed limit in 1 m/s^2 ramps and a 9 m/s^2 drop: beyond SUMO's own limits for the ego.
+        # 0 -> 1.3 x the speed limit in 1 m/s^2 ramps and a 9 m/s^2 drop: beyond SUMO's own limits for the
+        # ego.
         target = min(1.3 * limit, 1.0 * (v.t_s - 2.0))
         if 25.0 <= v.t_s < 25.5:
             target = max(0.0, v.speed_mps - 0.9)
@@ -200,7 +204,7 @@ def test_imposed_speeds_are_obeyed_literally_with_ballistic_positions(tmp_path: 
         backend.close()
     pairs = [(v, c) for v, c in trace if v.entered and not v.arrived]
     assert max(v.speed_mps for v, _ in pairs) == pytest.approx(1.3 * limit)
-    for (v0, c0), (v1, _c1) in zip(pairs, pairs[1:], strict=False):
+    for (v0, c0), (v1, _c1) in itertools.pairwise(pairs):
         assert c0 is not None
         assert v1.speed_mps == pytest.approx(c0.speed_mps, abs=1e-9)
         # Ballistic update: ds = (v_old + v_new) / 2 dt (SUMO moves along the 3-D lane; flat here).
@@ -235,7 +239,8 @@ def test_lane_change_is_executed_on_the_next_step_and_sumo_can_take_over(tmp_pat
 
 
 def _stop_sign_policy(stop_line_m: float, wait_s: float, log: dict[str, Any]) -> Any:
-    """Stop 0.3 m before the line at 2 m/s^2, wait, then hand the crossing to SUMO and accelerate to 1.4 x limit."""
+    """Stop 0.3 m before the line at 2 m/s^2, wait, then hand the crossing to SUMO and accelerate to 1.4 x
+    limit."""
 
     def policy(v: EgoView) -> EgoControl:
         d = stop_line_m - v.s_m

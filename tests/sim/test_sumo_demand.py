@@ -118,6 +118,9 @@ def test_route_file_lists_types_routes_and_vehicles(tmp_path: Path) -> None:
 
 
 def test_importing_the_sumo_package_does_not_import_sumo() -> None:
-    code = "import sys, ecodrive.sim.sumo; print(sorted(m for m in ('libsumo', 'traci', 'sumolib') if m in sys.modules))"
+    code = (
+        "import sys, ecodrive.sim.sumo\n"
+        "print(sorted(m for m in ('libsumo', 'traci', 'sumolib') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

@@ -80,7 +80,7 @@ def test_corrupt_cached_network_is_reported_and_the_next_run_works(tmp_path: Pat
 
 
 def test_unknown_car_following_model_is_rejected(tmp_path: Path) -> None:
-    with pytest.raises(SimulationError, match="unknown SUMO car-following model 'CAC'.*CACC"):
+    with pytest.raises(SimulationError, match=r"unknown SUMO car-following model 'CAC'.*CACC"):
         SumoBackend().start(_spec(tmp_path, ego_driver="sumo", ego_car_follow_model="CAC"))
 
 

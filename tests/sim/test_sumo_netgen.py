@@ -1,4 +1,4 @@
-"""The generated SUMO network matches the scenario: geometry, lanes, speed limits, elevation, signals, STOP signs."""
+"""The generated SUMO network matches the scenario: geometry, lanes, limits, elevation, signals, STOPs."""
 
 from __future__ import annotations
 
@@ -153,6 +153,10 @@ def test_signals_and_stop_signs_are_typed_junctions_with_own_programs(
         assert types[sig.id] == "traffic_light"
     for stop in route.stop_signs:
         assert types[stop.id] == "allway_stop"
+    # tl1 sits on a segment boundary (650 m): one junction there, not a second node for the boundary.
+    xs = {j.get("id"): float(j.get("x", "nan")) for j in root.iter("junction") if j.get("type") != "internal"}
+    near_tl1 = [jid for jid, x in xs.items() if abs(x - 650.0) < 30.0 and not jid.startswith("tl1.")]
+    assert near_tl1 == ["tl1"]
     logics = {t.get("id"): t for t in root.iter("tlLogic")}
     assert sorted(logics) == sorted(s.id for s in route.signals)
     for sig in route.signals:

@@ -1,4 +1,4 @@
-"""SumoBackend with background traffic on arlington: identical traffic across cases, perception, collisions."""
+"""SumoBackend with traffic on arlington: identical traffic across cases, perception, collisions."""
 
 from __future__ import annotations
 

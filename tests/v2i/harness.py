@@ -200,13 +200,15 @@ def run_stop_sign(
     vehicle: VehicleParams | None = None,
     after_line_m: float = 30.0,
     t_max_s: float = 200.0,
+    eco_stop: EcoStop | None = None,
 ) -> tuple[Trace, EcoStop]:
     """Drive to a STOP sign at ``line_m``: cruise, Eco-Stop, the wait, then Eco-Departure, until
     ``after_line_m`` past it."""
     params = params or ControllerParams()
     vehicle = vehicle or VehicleParams()
     ref = ConstantReference(speed_limit_mps)
-    eco_stop = EcoStop(params, vehicle)
+    eco_stop = eco_stop or EcoStop(params, vehicle)
+    eco_stop.reset()
     departure = EcoDeparture(params, vehicle, ref)
     trace = Trace()
     t, s, v, a = 0.0, s0_m, v0_mps, 0.0

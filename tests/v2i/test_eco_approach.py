@@ -25,7 +25,9 @@ def _long_red(position_m: float, red_left_s: float) -> Signal:
     return Signal("tl", position_m, 44.0 + red_left_s + 10.0, 40.0, 4.0, red_left_s)
 
 
-@pytest.mark.parametrize(("d0", "v0"), [(150.0, 15.0), (250.0, 20.0), (120.0, 12.0), (300.0, 8.0), (70.0, 10.0)])
+@pytest.mark.parametrize(
+    ("d0", "v0"), [(150.0, 15.0), (250.0, 20.0), (120.0, 12.0), (300.0, 8.0), (70.0, 10.0)]
+)
 def test_stops_within_half_a_metre_before_the_line_and_waits_for_green(d0: float, v0: float) -> None:
     red_s = 160.0  # longer than a glide at the creep speed over 300 m
     signal = _long_red(d0, red_s)
@@ -57,7 +59,9 @@ def test_glides_through_the_next_green_without_stopping_when_it_can() -> None:
     assert "eco-approach" in trace.modes_used()
     assert any(r.startswith("glide") for r in trace.reason)
     before = s[:-1] < signal.position_m
-    assert v[:-1][before].min() >= EcoApproachParams().min_glide_speed_mps - 1e-6, "stopped although it could glide"
+    assert v[:-1][before].min() >= EcoApproachParams().min_glide_speed_mps - 1e-6, (
+        "stopped although it could glide"
+    )
     t_cross = trace.crossing_time_s(signal.position_m)
     assert t_cross is not None
     assert 61.0 - 0.1 <= t_cross <= 61.0 + 0.5, "reaches the line just after the green starts (1 s margin)"

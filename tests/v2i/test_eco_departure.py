@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from ecodrive.modes.base import ControllerParams
-from ecodrive.modes.eco_departure import EcoDeparture, EcoDepartureParams, departure_candidates, plan_departure
+from ecodrive.modes.eco_departure import (
+    EcoDeparture,
+    EcoDepartureParams,
+    departure_candidates,
+    plan_departure,
+)
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S, DPConfig
 from ecodrive.optimize.eco_cruise import build_problem
 from ecodrive.route import Route

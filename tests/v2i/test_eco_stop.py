@@ -8,6 +8,8 @@ import pytest
 from ecodrive.control.observation import StopSignAhead
 from ecodrive.modes.base import ControllerParams
 from ecodrive.modes.eco_stop import EcoStop, EcoStopParams, plan_stop_sign, stop_candidates
+from ecodrive.route import Route
+from ecodrive.scenario import scenario_from_dict
 from ecodrive.vehicle.fuel import get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
 
@@ -83,3 +85,39 @@ def test_is_inactive_far_away_and_forgets_a_sign_once_past_it() -> None:
     none = observation(2.0, 1300.0, 15.0, 0.0, 20.0)
     assert not eco_stop.update(none).active
     assert eco_stop.plan is None
+
+
+def _zone_route(line_m: float, zone_start_m: float) -> Route:
+    """45 mph up to ``zone_start_m``, then a 25 mph zone through the STOP line."""
+    data = {
+        "name": "zone",
+        "route": {
+            "lanes_per_direction": 1,
+            "start_elevation_m": 0.0,
+            "segments": [
+                {"length_m": zone_start_m, "speed_limit_mph": 45.0},
+                {"length_m": line_m + 100.0 - zone_start_m, "speed_limit_mph": 25.0},
+            ],
+            "stop_signs": [{"position_m": line_m}],
+            "signals": [],
+        },
+    }
+    return Route.from_scenario(scenario_from_dict(data))
+
+
+def test_with_the_map_it_respects_a_lower_limit_before_the_sign() -> None:
+    """A 25 mph zone starts 100 m before the STOP sign: with the speed limits from the map, the approach is
+    already down to the zone's limit when it enters it."""
+    line, zone = 300.0, 200.0
+    route = _zone_route(line, zone)
+    low = float(route.speed_limit_mps(zone + 1.0))
+    with_map = EcoStop(PARAMS, CAR, limits=route)
+    trace, _ = run_stop_sign(line, 19.0, speed_limit_mps=20.1, eco_stop=with_map)
+    _, s, v, _ = trace.arrays()
+    in_zone = (s >= zone) & (s <= line)
+    assert v[in_zone].max() <= low + 1e-6
+    without = EcoStop(PARAMS, CAR)
+    trace, _ = run_stop_sign(line, 19.0, speed_limit_mps=20.1, eco_stop=without)
+    _, s, v, _ = trace.arrays()
+    in_zone = (s >= zone) & (s <= line)
+    assert v[in_zone].max() > low + 1.0, "the test needs a case that the limit at the ego alone gets wrong"

@@ -19,16 +19,18 @@ from ecodrive.modes.pass_at_green import (
     plan_pass,
 )
 from ecodrive.modes.transition import TransitionState
-from ecodrive.route import Signal
+from ecodrive.route import Route, Signal
+from ecodrive.scenario import scenario_from_dict
 from ecodrive.vehicle.fuel import FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
 
-from .harness import ConstantReference, red_light_violations, run_signal, spat_message
+from .harness import ConstantReference, observation, red_light_violations, run_signal, spat_message
 
 PARAMS = ControllerParams()
 CAR = VehicleParams()
 FUEL = get_fuel_model("paper", CAR)
 LIMIT_MPS = 20.0
+PAG = PassAtGreenParams()
 
 
 @pytest.mark.parametrize(
@@ -100,7 +102,9 @@ def test_chooses_the_cheaper_of_two_feasible_options() -> None:
         )
         best = _cheapest_by_option(cands)
         assert set(best) == {"accelerate", "decelerate"}, "both options must be feasible here"
-        plan = plan_pass(d, 0.0, v0, 0.0, LIMIT_MPS, msg, PARAMS, pag, FUEL, v0)
+        plan = plan_pass(
+            d, 0.0, v0, 0.0, LIMIT_MPS, msg, PARAMS, pag, FUEL, v0, vehicle_length_m=CAR.length_m
+        )
         assert plan is not None
         assert plan.cost_g == min(c.cost_g for c in cands)
         other = best["decelerate" if plan.option == "accelerate" else "accelerate"]
@@ -175,12 +179,17 @@ def test_passes_a_yellow_it_can_clear_and_stops_for_one_it_cannot() -> None:
     t = 30.5
     msg = spat_message(signal, t, 20.0)
     assert msg.state == "Y"
-    plan = plan_pass(20.0, t, 15.0, 0.0, LIMIT_MPS, msg, PARAMS, PassAtGreenParams(), FUEL, 15.0)
+    plan = plan_pass(
+        20.0, t, 15.0, 0.0, LIMIT_MPS, msg, PARAMS, PAG, FUEL, 15.0, vehicle_length_m=CAR.length_m
+    )
     assert plan is not None and plan.option == "keep"
     # 30 m before the line, 1.5 s of yellow left: the rear would clear after 2.3 s, so no pass ...
     t = 32.5
     msg = spat_message(signal, t, 30.0)
-    assert plan_pass(30.0, t, 15.0, 0.0, LIMIT_MPS, msg, PARAMS, PassAtGreenParams(), FUEL, 15.0) is None
+    assert (
+        plan_pass(30.0, t, 15.0, 0.0, LIMIT_MPS, msg, PARAMS, PAG, FUEL, 15.0, vehicle_length_m=CAR.length_m)
+        is None
+    )
     # ... and in closed loop the ego stops before the line (hard, but it can) and never enters on red
     trace = run_signal(signal, 15.0, s0_m=70.0, t0_s=t)
     assert not red_light_violations(trace, signal, CAR.length_m)
@@ -203,8 +212,6 @@ def test_follows_its_plan_without_re_planning() -> None:
 
 
 def test_is_inactive_without_a_signal_in_range_and_forgets_on_reset() -> None:
-    from .harness import observation
-
     pag = PassAtGreen(PARAMS, CAR)
     rec = pag.update(observation(0.0, 0.0, 10.0, 0.0, LIMIT_MPS))
     assert not rec.active
@@ -214,3 +221,35 @@ def test_is_inactive_without_a_signal_in_range_and_forgets_on_reset() -> None:
     assert pag.plan is not None
     pag.reset()
     assert pag.plan is None and pag.plans_made == 0
+
+
+def test_with_the_map_no_pass_is_planned_above_a_lower_limit_before_the_line() -> None:
+    """A 25 mph zone starts 100 m before the light: from the map, PaG caps its passes at the zone's limit; from
+    the limit at the ego alone it would keep 15 m/s through the zone."""
+    line, zone = 250.0, 150.0
+    data = {
+        "name": "zone",
+        "route": {
+            "lanes_per_direction": 1,
+            "start_elevation_m": 0.0,
+            "segments": [
+                {"length_m": zone, "speed_limit_mph": 45.0},
+                {"length_m": line + 100.0 - zone, "speed_limit_mph": 25.0},
+            ],
+            "stop_signs": [],
+            "signals": [{"position_m": line, "cycle_s": 90.0, "green_s": 45.0, "yellow_s": 4.0}],
+        },
+    }
+    route = Route.from_scenario(scenario_from_dict(data))
+    low = float(route.speed_limit_mps(zone + 1.0))
+    signal = Signal("tl", line, 90.0, 45.0, 4.0, 0.0)  # green for 45 s: keeping 15 m/s would pass
+    for limits, expect_capped in ((route, True), (None, False)):
+        pag = PassAtGreen(PARAMS, CAR, ConstantReference(15.0), limits=limits)
+        trace = run_signal(signal, 15.0, pag=pag)
+        _, s, v, _ = trace.arrays()
+        in_zone = (s >= zone) & (s <= line)
+        assert not red_light_violations(trace, signal, CAR.length_m)
+        if expect_capped:
+            assert v[in_zone].max() <= low + 1e-6
+        else:
+            assert v[in_zone].max() == pytest.approx(15.0)

@@ -44,7 +44,13 @@ def test_no_red_light_violation_and_no_stop_line_overrun(case: dict[str, float])
     signal = Signal("tl", d0, cycle, case["green"], 4.0, case["phase"] * cycle)
     pag, approach = PassAtGreen(PARAMS, CAR), EcoApproach(PARAMS, CAR)
     trace = run_signal(
-        signal, v0, a0_mps2=a0, pag=pag, approach=approach, with_program=bool(case["with_program"]), t_max_s=400.0
+        signal,
+        v0,
+        a0_mps2=a0,
+        pag=pag,
+        approach=approach,
+        with_program=bool(case["with_program"]),
+        t_max_s=400.0,
     )
     t, s, v, a = trace.arrays()
 

@@ -63,7 +63,8 @@ def test_duration_is_four_seconds_per_mps(v_trig: float, v_target: float) -> Non
 
 
 def test_speed_down_decreases_from_the_first_instant() -> None:
-    """As printed, eq. (19)-(20) would raise the speed here; the intended speed-down lowers it."""
+    """Read as the mirror of eq. (18), eq. (19) as printed would raise the speed here; the intended speed-down
+    lowers it, and settles at the lower speed."""
     tr = TransitionState(v_trig_mps=18.0, v_target_mps=11.0, t_trig_s=0.0)
     assert tr.speed_at(0.1) < 18.0
     assert tr.speed_at(14.0) == pytest.approx(18.0 - 7.0 * (1 - 0.5**3))

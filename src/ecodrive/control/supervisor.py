@@ -50,6 +50,21 @@ obeys it) [m/s^2]."""
 CarFollowing = Literal["acc", "cacc", "eco-cacc", "auto"]
 
 
+CREEP_MAX_SPEED_MPS = 2.0
+"""Top speed of the creep up to a STOP line after stopping short of it behind a queue [m/s]."""
+CREEP_ACCEL_MPS2 = 0.8
+"""Acceleration of that creep [m/s^2]."""
+
+
+def creep_accel_mps2(speed_mps: float, distance_to_line_m: float, params: ControllerParams) -> float:
+    """Acceleration that creeps up to a stop line at walking pace and stops on it [m/s^2]."""
+    room = max(distance_to_line_m - 0.25, 0.0)
+    v_target = min(CREEP_MAX_SPEED_MPS, (2.0 * 0.5 * room) ** 0.5)
+    a = (v_target - speed_mps) / 0.5
+    a = min(max(a, -params.comfort_decel_mps2), CREEP_ACCEL_MPS2)
+    return min(a, stop_accel_mps2(speed_mps, distance_to_line_m)) if distance_to_line_m < 3.0 else a
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Which modes a case lets the controller use."""
@@ -320,6 +335,10 @@ class HighLevelController:
                 return hold, "eco-stop", "STOP sign: waiting for the junction", 0.0, False
             if rec.active:
                 self._road_phase = "eco-stop"
+                if obs.speed_mps < CREEP_MAX_SPEED_MPS and sign.distance_m > self.eco_stop.sp.stopped_zone_m:
+                    # stopped short of the line (behind a queue that has since moved on): creep up to it
+                    a = creep_accel_mps2(obs.speed_mps, sign.distance_m, self.params)
+                    return a, "eco-stop", f"creeping up to STOP sign {sign.id}", obs.speed_mps, cross
                 return rec.accel_mps2, "eco-stop", rec.reason, rec.speed_mps, cross
         # -- a signal in SPaT range
         if msg is not None and msg.distance_m > 0.0:

@@ -26,11 +26,13 @@ from typing import Literal
 from ecodrive.control.observation import Observation, SignalState
 from ecodrive.modes.base import ControllerParams, Recommendation
 from ecodrive.modes.pass_at_green import (
+    SpeedLimitMap,
     Window,
     accel_limit_mps2,
+    bisect_decreasing,
     cruise_profile,
     green_windows,
-    solve_decreasing,
+    lowest_limit_mps,
 )
 from ecodrive.modes.profiles import JerkProfile, PlanTracker, TrackingParams, settle_speed_mps, stop_at
 from ecodrive.vehicle.params import VehicleParams
@@ -114,9 +116,60 @@ def plan_glide(
             return None  # even the slowest glide is early: the ego has to stop and wait for this green
         if t_fast > hi_t:
             continue  # this green is over before the ego can get there
-        v_c = v_max if t_fast >= lo_t else solve_decreasing(arrival, lo_t, v_min, v_max)
+        v_c = v_max if t_fast >= lo_t else bisect_decreasing(arrival, lo_t, v_min, v_max)[0]
         prof = cruise_profile(speed_mps, accel_mps2, v_c, params, accel_max_mps2)
         return ApproachPlan("glide", prof, t_s + prof.time_at_distance(distance_m), w)
+    return None
+
+
+def stop_target_m(distance_m: float, target_before_line_m: float, guard_m: float) -> float:
+    """Distance to cover for a stop ``target_before_line_m`` before the line, or just short of the line
+    (``guard_m``) when the ego is already past that point [m]."""
+    target = distance_m - target_before_line_m
+    return target if target > guard_m else max(distance_m - guard_m, 0.0)
+
+
+def gentlest_stop(
+    distance_m: float,
+    speed_mps: float,
+    accel_mps2: float,
+    params: ControllerParams,
+    *,
+    decel_min_mps2: float,
+    target_before_line_m: float,
+    guard_m: float,
+    creep_mps: float,
+    accel_max_mps2: float,
+    emergency_jerk_mps3: float,
+) -> tuple[JerkProfile, bool] | None:
+    """(profile, emergency) of the gentlest jerk-limited stop before the line (see :func:`stop_target_m`): peak
+    deceleration from ``decel_min_mps2`` to the comfort limit, or, if that cannot stop in time, up to the
+    braking limit with the emergency jerk (``emergency`` true); ``None`` if even that cannot stop before the
+    line."""
+    target = stop_target_m(distance_m, target_before_line_m, guard_m)
+    prof = stop_at(
+        speed_mps,
+        accel_mps2,
+        target,
+        min(decel_min_mps2, params.comfort_decel_mps2),
+        params.comfort_decel_mps2,
+        params.jerk_limit_mps3,
+        creep_mps=creep_mps,
+        accel_max_mps2=accel_max_mps2,
+    )
+    if prof is not None:
+        return prof, False
+    for d_stop in (target, max(distance_m - guard_m, 0.0)):
+        hard = stop_at(
+            speed_mps,
+            accel_mps2,
+            d_stop,
+            params.comfort_decel_mps2,
+            params.max_brake_decel_mps2,
+            emergency_jerk_mps3,
+        )
+        if hard is not None:
+            return hard, True
     return None
 
 
@@ -131,36 +184,21 @@ def plan_stop(
 ) -> ApproachPlan | None:
     """The gentlest jerk-limited stop ``stop_target_before_line_m`` before the line (the braking limit and the
     emergency jerk if the comfort limits do not suffice); ``None`` if the ego cannot stop before the line."""
-    j = params.jerk_limit_mps3
-    target = distance_m - ap.stop_target_before_line_m
-    if target <= ap.line_guard_m:
-        target = max(distance_m - ap.line_guard_m, 0.0)
-    prof = stop_at(
+    found = gentlest_stop(
+        distance_m,
         speed_mps,
         accel_mps2,
-        target,
-        min(ap.min_stop_decel_mps2, params.comfort_decel_mps2),
-        params.comfort_decel_mps2,
-        j,
+        params,
+        decel_min_mps2=ap.min_stop_decel_mps2,
+        target_before_line_m=ap.stop_target_before_line_m,
+        guard_m=ap.line_guard_m,
         creep_mps=ap.min_glide_speed_mps,
         accel_max_mps2=accel_max_mps2,
+        emergency_jerk_mps3=ap.emergency_jerk_mps3,
     )
-    emergency = False
-    if prof is None:
-        emergency = True
-        for d_stop in (target, max(distance_m - ap.line_guard_m, 0.0)):
-            prof = stop_at(
-                speed_mps,
-                accel_mps2,
-                d_stop,
-                params.comfort_decel_mps2,
-                params.max_brake_decel_mps2,
-                ap.emergency_jerk_mps3,
-            )
-            if prof is not None:
-                break
-    if prof is None:
+    if found is None:
         return None
+    prof, emergency = found
     return ApproachPlan("stop", prof, t_s + prof.duration_s, None, emergency)
 
 
@@ -169,15 +207,14 @@ def line_guard_accel_mps2(
 ) -> float:
     """``accel_mps2``, or the braking that stops the front ``guard_m`` before the line if ``accel_mps2`` would
     carry it to within ``guard_m`` of the line in the next period [m/s^2]."""
-    if speed_mps <= 0.0:
-        return min(accel_mps2, 0.0)
+    v = max(speed_mps, 0.0)
     room = distance_m - guard_m
-    travel = speed_mps * dt_s + 0.5 * accel_mps2 * dt_s * dt_s
-    if accel_mps2 < 0.0 and speed_mps + accel_mps2 * dt_s < 0.0:
-        travel = speed_mps * speed_mps / (-2.0 * accel_mps2)
+    travel = v * dt_s + 0.5 * accel_mps2 * dt_s * dt_s
+    if accel_mps2 < 0.0 and v + accel_mps2 * dt_s < 0.0:
+        travel = v * v / (-2.0 * accel_mps2)  # comes to rest within the period
     if travel < room:
         return accel_mps2
-    a_req = -speed_mps / dt_s if room <= 1e-3 else -(speed_mps * speed_mps) / (2.0 * room)
+    a_req = -v / dt_s if room <= 1e-3 else -(v * v) / (2.0 * room)
     return max(min(a_req, accel_mps2), -max_decel_mps2)
 
 
@@ -194,22 +231,31 @@ class EcoApproach:
     name = "eco-approach"
 
     def __init__(
-        self, params: ControllerParams, vehicle: VehicleParams, approach: EcoApproachParams | None = None
+        self,
+        params: ControllerParams,
+        vehicle: VehicleParams,
+        approach: EcoApproachParams | None = None,
+        limits: SpeedLimitMap | None = None,
     ) -> None:
         self.params = params
         self.vehicle = vehicle
         self.ap = approach or EcoApproachParams()
+        self.limits = limits
+        """Speed limits ahead from the map; without it, the limit at the ego holds up to the line."""
         self.reset()
 
     def reset(self) -> None:
-        """Forget the plan and the signal."""
-        self._signal_id: str | None = None
+        """Forget the plan, the signal and the plan count."""
+        self._forget(None)
+        self.plans_made = 0
+        """Plans made since the last reset (a measure of re-planning)."""
+
+    def _forget(self, signal_id: str | None) -> None:
+        self._signal_id = signal_id
         self._plan: ApproachPlan | None = None
         self._tracker: PlanTracker | None = None
         self._state: SignalState | None = None
         self._d0_m = 0.0
-        self.plans_made = 0
-        """Plans made since the last reset (a measure of re-planning)."""
 
     @property
     def plan(self) -> ApproachPlan | None:
@@ -225,32 +271,40 @@ class EcoApproach:
             and 0.0 <= msg.distance_m <= self.ap.stopped_zone_m
         )
 
-    def _new_plan(self, obs: Observation, distance_m: float, windows: list[Window]) -> ApproachPlan | None:
+    def _glide(self, obs: Observation, distance_m: float, windows: list[Window]) -> ApproachPlan | None:
         a_up = accel_limit_mps2(self.params, self.vehicle, obs.speed_limit_mps, obs.grade_rad)
-        plan = plan_glide(
+        return plan_glide(
             distance_m,
             obs.t_s,
             obs.speed_mps,
             obs.accel_mps2,
-            obs.speed_limit_mps,
+            lowest_limit_mps(obs, distance_m, self.limits),
             windows,
             self.params,
             self.ap,
             a_up,
         )
-        if plan is None:
-            plan = plan_stop(distance_m, obs.t_s, obs.speed_mps, obs.accel_mps2, self.params, self.ap, a_up)
-        return plan
+
+    def _start(self, obs: Observation, distance_m: float, plan: ApproachPlan | None) -> None:
+        self._plan = plan
+        self._d0_m = distance_m
+        self._tracker = None
+        if plan is not None:
+            self._tracker = PlanTracker(plan.profile, obs.t_s, 0.0)
+            self.plans_made += 1
 
     def update(self, obs: Observation) -> Recommendation:
-        """Follow the approach plan, planning it when needed; hold the ego at the line once stopped."""
+        """Follow the approach plan, planning it when needed; hold the ego at the line once stopped.
+
+        A new plan is made when the ego is off its plan; when the signal changes state, a glide is planned again
+        (its timing may have moved), while a stop on track is kept unless a glide has become possible.
+        """
         msg = obs.spat[0] if obs.spat else None
         if msg is None or msg.distance_m <= 0.0:
-            self.reset()
+            self._forget(None)
             return Recommendation(obs.speed_mps, 0.0, active=False, reason="no signal ahead in SPaT range")
         if msg.signal_id != self._signal_id:
-            self.reset()
-            self._signal_id = msg.signal_id
+            self._forget(msg.signal_id)
         dt = self.params.control_period_s
         d = msg.distance_m
         if self.stopped_at_line(obs):
@@ -260,20 +314,22 @@ class EcoApproach:
                 "stopped at the line: green, ready to depart" if msg.state == "G" else "waiting for green"
             )
             return Recommendation(0.0, a, reason=reason)
-        tr = self._tracker
-        if tr is not None and (
-            msg.state != self._state
-            or not tr.on_track(obs.t_s, self._d0_m - d, obs.speed_mps, self.ap.tracking)
-        ):
-            self._tracker = None
-        if self._tracker is None:
+        tr, plan = self._tracker, self._plan
+        state_changed = msg.state != self._state
+        self._state = msg.state
+        on_track = tr is not None and tr.on_track(obs.t_s, self._d0_m - d, obs.speed_mps, self.ap.tracking)
+        if not on_track or plan is None or (state_changed and plan.kind == "glide"):
             windows = green_windows(msg, obs.t_s, self.ap.max_windows, self.ap.assumed_green_s)
-            self._plan = self._new_plan(obs, d, windows)
-            self._state = msg.state
-            self._d0_m = d
-            if self._plan is not None:
-                self._tracker = PlanTracker(self._plan.profile, obs.t_s, 0.0)
-                self.plans_made += 1
+            new = self._glide(obs, d, windows)
+            if new is None:
+                a_up = accel_limit_mps2(self.params, self.vehicle, obs.speed_limit_mps, obs.grade_rad)
+                new = plan_stop(d, obs.t_s, obs.speed_mps, obs.accel_mps2, self.params, self.ap, a_up)
+            self._start(obs, d, new)
+        elif state_changed:  # a stop on track: switch only to a glide the new timing allows
+            windows = green_windows(msg, obs.t_s, self.ap.max_windows, self.ap.assumed_green_s)
+            glide = self._glide(obs, d, windows)
+            if glide is not None:
+                self._start(obs, d, glide)
         if self._tracker is None or self._plan is None:
             v, a = 0.0, -self.params.max_brake_decel_mps2
             reason = "cannot stop before the line: full braking"

@@ -133,7 +133,7 @@ class EcoCaccParams:
 class EcoCaccMode(CaccMode):
     """CACC with a low-pass-filtered feed-forward and a spacing band (same fallback to ACC without V2V)."""
 
-    name = "eco_cacc"
+    name = "eco-cacc"
 
     def __init__(
         self,

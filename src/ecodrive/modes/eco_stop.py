@@ -17,14 +17,20 @@ controller hands over to Eco-Departure; with traffic the simulator's right-of-wa
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ecodrive.control.observation import Observation
 from ecodrive.modes.base import ControllerParams, Recommendation
-from ecodrive.modes.eco_approach import line_guard_accel_mps2, standstill_accel_mps2
-from ecodrive.modes.pass_at_green import accel_limit_mps2
+from ecodrive.modes.eco_approach import (
+    gentlest_stop,
+    line_guard_accel_mps2,
+    standstill_accel_mps2,
+    stop_target_m,
+)
+from ecodrive.modes.pass_at_green import SpeedLimitMap, accel_limit_mps2, lowest_limit_mps
 from ecodrive.modes.profiles import (
     JerkProfile,
     PlanTracker,
@@ -32,7 +38,6 @@ from ecodrive.modes.profiles import (
     cruise_then_stop,
     profile_cost_g,
     settle_speed_mps,
-    stop_at,
     stop_distance_m,
 )
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
@@ -96,52 +101,45 @@ def stop_candidates(
     *,
     accel_max_mps2: float | None = None,
     grade_rad: float = 0.0,
+    speed_cap_mps: float = math.inf,
 ) -> list[StopCandidate]:
     """Every feasible candidate stop ending ``stop_target_before_line_m`` before the line, priced.
 
     If none fits within the comfort limits, the single candidate is the stop with up to the braking limit and
-    the emergency jerk; an empty list means the ego cannot stop before the line.
+    the emergency jerk; an empty list means the ego cannot stop before the line. Above ``speed_cap_mps`` (the
+    lowest limit before the line), the candidates first slow down to it, and the stop braking from the
+    current speed is left out.
     """
     j = params.jerk_limit_mps3
     a_up = params.comfort_accel_mps2 if accel_max_mps2 is None else accel_max_mps2
     d_min = min(sp.min_stop_decel_mps2, params.comfort_decel_mps2)
-    target = distance_m - sp.stop_target_before_line_m
-    if target <= sp.line_guard_m:
-        target = max(distance_m - sp.line_guard_m, 0.0)
-    profiles: list[tuple[float, JerkProfile, bool]] = []
-    gentlest = stop_at(
+    found = gentlest_stop(
+        distance_m,
         speed_mps,
         accel_mps2,
-        target,
-        d_min,
-        params.comfort_decel_mps2,
-        j,
+        params,
+        decel_min_mps2=d_min,
+        target_before_line_m=sp.stop_target_before_line_m,
+        guard_m=sp.line_guard_m,
         creep_mps=sp.creep_speed_mps,
         accel_max_mps2=a_up,
+        emergency_jerk_mps3=sp.emergency_jerk_mps3,
     )
-    if gentlest is not None:
-        profiles.append((-gentlest.accel_range_mps2[0], gentlest, False))
-        cruise = settle_speed_mps(speed_mps, accel_mps2, j)
-        if cruise >= sp.creep_speed_mps:
-            for d_p in np.linspace(d_min, params.comfort_decel_mps2, max(sp.n_candidates, 2)):
-                prof = cruise_then_stop(
-                    speed_mps, accel_mps2, cruise, target, float(d_p), a_up, params.comfort_decel_mps2, j
-                )
-                if prof is not None:
-                    profiles.append((float(d_p), prof, False))
-    else:
-        for d_stop in (target, max(distance_m - sp.line_guard_m, 0.0)):
-            hard = stop_at(
-                speed_mps,
-                accel_mps2,
-                d_stop,
-                params.comfort_decel_mps2,
-                params.max_brake_decel_mps2,
-                sp.emergency_jerk_mps3,
+    if found is None:
+        return []
+    gentlest, emergency = found
+    profiles: list[tuple[float, JerkProfile, bool]] = [(-gentlest.accel_range_mps2[0], gentlest, emergency)]
+    cruise = min(settle_speed_mps(speed_mps, accel_mps2, j), speed_cap_mps)
+    if not emergency and cruise >= sp.creep_speed_mps:
+        target = stop_target_m(distance_m, sp.stop_target_before_line_m, sp.line_guard_m)
+        for d_p in np.linspace(d_min, params.comfort_decel_mps2, max(sp.n_candidates, 2)):
+            prof = cruise_then_stop(
+                speed_mps, accel_mps2, cruise, target, float(d_p), a_up, params.comfort_decel_mps2, j
             )
-            if hard is not None:
-                profiles.append((-hard.accel_range_mps2[0], hard, True))
-                break
+            if prof is not None:
+                profiles.append((float(d_p), prof, False))
+        if len(profiles) > 1 and speed_mps > speed_cap_mps + 1e-6:
+            profiles.pop(0)  # braking from above the cap would cross the lower zone too fast
     out = []
     for d_p, prof, emergency in profiles:
         fuel, cost = profile_cost_g(
@@ -161,6 +159,7 @@ def plan_stop_sign(
     *,
     accel_max_mps2: float | None = None,
     grade_rad: float = 0.0,
+    speed_cap_mps: float = math.inf,
 ) -> StopCandidate | None:
     """The cheapest candidate stop (fuel plus time weight), or ``None`` if the ego cannot stop before the
     line."""
@@ -173,6 +172,7 @@ def plan_stop_sign(
         fuel_model,
         accel_max_mps2=accel_max_mps2,
         grade_rad=grade_rad,
+        speed_cap_mps=speed_cap_mps,
     )
     return min(cands, key=lambda c: c.cost_g) if cands else None
 
@@ -188,23 +188,29 @@ class EcoStop:
         vehicle: VehicleParams,
         stop: EcoStopParams | None = None,
         fuel_model: FuelModel | None = None,
+        limits: SpeedLimitMap | None = None,
     ) -> None:
         self.params = params
         self.vehicle = vehicle
         self.sp = stop or EcoStopParams()
         self.fuel_model = fuel_model or get_fuel_model(DEFAULT_FUEL_MODEL, vehicle)
+        self.limits = limits
+        """Speed limits ahead from the map; without it, the limit at the ego holds up to the line."""
         self.reset()
 
     def reset(self) -> None:
-        """Forget the sign, the plan and the wait."""
-        self._sign_id: str | None = None
+        """Forget the sign, the plan, the wait and the plan count."""
+        self._forget(None)
+        self.plans_made = 0
+        """Plans made since the last reset (a measure of re-planning)."""
+
+    def _forget(self, sign_id: str | None) -> None:
+        self._sign_id = sign_id
         self._plan: StopCandidate | None = None
         self._tracker: PlanTracker | None = None
         self._d0_m = 0.0
         self._stopped_since_s: float | None = None
         self._ready = False
-        self.plans_made = 0
-        """Plans made since the last reset (a measure of re-planning)."""
 
     @property
     def plan(self) -> StopCandidate | None:
@@ -230,11 +236,10 @@ class EcoStop:
         """Approach, stop, wait; inactive (and :attr:`ready_to_depart`) once the wait is over."""
         sign = obs.next_stop_sign
         if sign is None or sign.distance_m < -self.sp.stopped_zone_m:
-            self.reset()
+            self._forget(None)
             return Recommendation(obs.speed_mps, 0.0, active=False, reason="no STOP sign ahead")
         if sign.id != self._sign_id:
-            self.reset()
-            self._sign_id = sign.id
+            self._forget(sign.id)
         dt = self.params.control_period_s
         d = sign.distance_m
         if self._ready:
@@ -273,6 +278,7 @@ class EcoStop:
                 self.fuel_model,
                 accel_max_mps2=a_up,
                 grade_rad=obs.grade_rad,
+                speed_cap_mps=lowest_limit_mps(obs, d, self.limits),
             )
             self._d0_m = d
             if self._plan is not None:

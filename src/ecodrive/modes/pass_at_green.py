@@ -7,16 +7,14 @@ hold) brings the ego's front to the line inside a green window with margins, and
 and 3.2):
 
 - the arrival time ``T(v_c)`` decreases with ``v_c``, so each green window gives an interval of speeds, found
-by
-  bisection; the speeds lie between ``min_pass_speed_mps`` and the speed limit;
-- if keeping the current speed arrives in green, PaG keeps it (the paper's "keeping its speed constant"
-state);
+  by bisection; the speeds lie between ``min_pass_speed_mps`` and the speed limit;
+- if keeping the current speed arrives in green, PaG keeps it (the paper's "keeping its speed constant");
 - otherwise it evaluates a few candidates per window with the fuel model and a time weight, over a common
-distance
-  that includes the return to the reference speed after the line with the Transition State (eq. 17-20), and
-  takes the cheapest. A later, slower arrival therefore wins only if it saves more fuel than the time it
-  costs;
-- on yellow it passes only if the ego's rear clears the line before the yellow ends, with a margin.
+  distance that includes the return to the reference speed after the line with the Transition State (eq.
+  17-20), and takes the cheapest. A later, slower arrival therefore wins only if it saves more fuel than the
+  time it costs;
+- on yellow it passes only if it cannot stop comfortably and its rear clears the line before the yellow ends,
+  with a margin.
 
 The chosen profile is followed with a small feedback; PaG plans again when the tracking error grows or the
 SPaT timing moves the planned arrival out of the green, and reports itself inactive when no pass is feasible
@@ -28,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
@@ -50,6 +48,25 @@ from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
 
 PassOption = Literal["accelerate", "keep", "decelerate"]
+
+
+class SpeedLimitMap(Protocol):
+    """The speed limits ahead from the map (electronic horizon); :class:`ecodrive.route.Route` is one."""
+
+    def speed_limit_between_mps(self, s0_m: float, s1_m: float) -> float | np.ndarray:
+        """Lowest speed limit over [s0, s1] (route positions) [m/s]."""
+        ...
+
+
+def lowest_limit_mps(obs: Observation, distance_m: float, limits: SpeedLimitMap | None) -> float:
+    """The lowest speed limit between the ego and ``distance_m`` ahead: from the map when there is one, else the
+    limit at the ego (all the observation tells) [m/s]."""
+    v = obs.speed_limit_mps
+    if limits is not None and distance_m > 0.0:
+        v = min(v, float(limits.speed_limit_between_mps(obs.s_m, obs.s_m + distance_m)))
+    return v
+
+
 Window = tuple[float, float]
 """A green interval (start, end) in absolute time [s]."""
 
@@ -111,16 +128,15 @@ class PassCandidate:
     """Fuel plus the time weight times the time over the common evaluation distance [g]."""
 
 
-# ---- SPaT
-# ---------------------------------------------------------------------------------------------------------
+# ---- SPaT ----------------------------------------------------------------------------------------------
 def green_windows(msg: SpatMessage, t_s: float, n_windows: int, assumed_green_s: float) -> list[Window]:
     """The next ``n_windows`` green intervals (start, end) of a SPaT message, in absolute time [s].
 
     With a broadcast fixed-time program the windows come from the program (the current green keeps its true
     start, possibly in the past). Without one: the current green (start unknown, ``-inf``) ends at
-    ``min_end_time_s`` (the earliest it can end); after
-    a red, green starts at ``likely_end_time_s`` (no earlier than ``min_end_time_s``) and is assumed to last
-    ``assumed_green_s``; on yellow the next green is unknown.
+    ``min_end_time_s`` (the earliest it can end); after a red, green starts at ``likely_end_time_s`` (no
+    earlier than ``min_end_time_s``) and is assumed to last ``assumed_green_s``; on yellow the next green is
+    unknown.
     """
     prog = msg.program
     if prog is not None:
@@ -148,22 +164,21 @@ def yellow_end_s(msg: SpatMessage, window: Window) -> float | None:
     return None
 
 
-def solve_decreasing(
+def bisect_decreasing(
     fn: Callable[[float], float], target: float, lo: float, hi: float, iters: int = 40
-) -> float:
-    """For ``fn`` non-increasing on [lo, hi] with ``fn(lo) >= target >= fn(hi)``: the largest ``x`` found by
-    bisection with ``fn(x) >= target``."""
+) -> tuple[float, float]:
+    """For ``fn`` non-increasing on [lo, hi] with ``fn(lo) >= target > fn(hi)``: the bracket ``(x_ge, x_lt)``
+    around the crossing, ``fn(x_ge) >= target > fn(x_lt)``, narrowed by bisection."""
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
         if fn(mid) >= target:
             lo = mid
         else:
             hi = mid
-    return lo
+    return lo, hi
 
 
-# ---- planning
-# -----------------------------------------------------------------------------------------------------
+# ---- planning ------------------------------------------------------------------------------------------
 def accel_limit_mps2(
     params: ControllerParams, vehicle: VehicleParams, speed_mps: float, grade_rad: float
 ) -> float:
@@ -231,19 +246,13 @@ def pass_candidates(
         hi_t = w[1] - pag.green_end_margin_s - t_s
         if hi_t < max(lo_t, 0.0) or t_fast > hi_t or t_slow < lo_t:
             continue
-        v_hi = v_max if t_fast >= lo_t else solve_decreasing(arrival, lo_t, v_min, v_max)
-        # the smallest speed that still arrives by hi_t: bisection on the other side
-        if t_slow <= hi_t:
-            v_lo = v_min
-        else:
-            lo, hi = v_min, v_max
-            for _ in range(40):
-                mid = 0.5 * (lo + hi)
-                if arrival(mid) > hi_t:
-                    lo = mid
-                else:
-                    hi = mid
-            v_lo = hi
+        # fastest speed arriving no earlier than lo_t, slowest arriving no later than hi_t
+        v_hi = v_max if t_fast >= lo_t else bisect_decreasing(arrival, lo_t, v_min, v_max)[0]
+        v_lo = (
+            v_min
+            if t_slow <= hi_t
+            else bisect_decreasing(arrival, math.nextafter(hi_t, math.inf), v_min, v_max)[1]
+        )
         if v_lo > v_hi:
             continue
         speeds = list(np.linspace(v_lo, v_hi, max(pag.candidates_per_window, 2)))
@@ -330,7 +339,7 @@ def plan_pass(
     fuel_model: FuelModel,
     v_after_mps: float,
     *,
-    vehicle_length_m: float = 4.9,
+    vehicle_length_m: float,
     accel_max_mps2: float | None = None,
     grade_rad: float = 0.0,
 ) -> PassCandidate | None:
@@ -404,8 +413,7 @@ def arrival_acceptable(
     return False
 
 
-# ---- the mode
-# -----------------------------------------------------------------------------------------------------
+# ---- the mode ------------------------------------------------------------------------------------------
 class PassAtGreen:
     """The Pass-at-Green mode: active while a pass in green of the nearest signal in SPaT range is
     feasible."""
@@ -419,23 +427,29 @@ class PassAtGreen:
         reference: SpeedReference | None = None,
         pag: PassAtGreenParams | None = None,
         fuel_model: FuelModel | None = None,
+        limits: SpeedLimitMap | None = None,
     ) -> None:
         self.params = params
         self.vehicle = vehicle
         self.reference = reference
         self.pag = pag or PassAtGreenParams()
         self.fuel_model = fuel_model or get_fuel_model(DEFAULT_FUEL_MODEL, vehicle)
+        self.limits = limits
+        """Speed limits ahead from the map; without it, the limit at the ego holds up to the line."""
         self.reset()
 
     def reset(self) -> None:
-        """Forget the plan and the signal."""
-        self._signal_id: str | None = None
+        """Forget the plan, the signal and the plan count."""
+        self._forget(None)
+        self.plans_made = 0
+        """Plans committed to since the last reset (a measure of re-planning)."""
+
+    def _forget(self, signal_id: str | None) -> None:
+        self._signal_id = signal_id
         self._plan: PassCandidate | None = None
         self._tracker: PlanTracker | None = None
         self._d0_m = 0.0
         self._last_fail_s: float | None = None
-        self.plans_made = 0
-        """Plans committed to since the last reset (a measure of re-planning)."""
 
     @property
     def plan(self) -> PassCandidate | None:
@@ -472,11 +486,10 @@ class PassAtGreen:
         feasible."""
         msg = obs.spat[0] if obs.spat else None
         if msg is None or msg.distance_m <= 0.0:
-            self._signal_id = None
+            self._forget(None)
             return self._inactive(obs, "no signal ahead in SPaT range")
         if msg.signal_id != self._signal_id:
-            self.reset()
-            self._signal_id = msg.signal_id
+            self._forget(msg.signal_id)
         if self._tracker is not None and not self._plan_ok(obs, msg):
             self._tracker = None
             self._last_fail_s = None
@@ -491,7 +504,7 @@ class PassAtGreen:
                 obs.t_s,
                 obs.speed_mps,
                 obs.accel_mps2,
-                obs.speed_limit_mps,
+                lowest_limit_mps(obs, msg.distance_m, self.limits),
                 msg,
                 self.params,
                 self.pag,

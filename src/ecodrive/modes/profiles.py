@@ -8,11 +8,10 @@ speed.
 The builders make the shapes the V2I modes need:
 
 - :func:`speed_change` - from ``(v0, a0)`` to a speed ``v1`` with zero acceleration at the end: the
-acceleration
-  ramps at the jerk limit to a peak (at most the comfort limit), holds, and ramps back to zero (an "S-curve");
+  acceleration ramps at the jerk limit to a peak (at most the comfort limit), holds, and ramps back to zero
+  (an "S-curve");
 - :func:`cruise_then_stop` - a speed change to a cruise speed, a hold, then a stop at a given peak
-deceleration,
-  ending at rest exactly at a given distance;
+  deceleration, ending at rest exactly at a given distance;
 - :func:`stop_at` - the gentlest jerk-limited stop that ends exactly at a given distance.
 
 :func:`profile_cost_g` prices a profile with a fuel model and a time weight, and :class:`PlanTracker` turns a
@@ -69,8 +68,7 @@ class JerkProfile:
         object.__setattr__(self, "v_knots_mps", tuple(v))
         object.__setattr__(self, "a_knots_mps2", tuple(a))
 
-    # ---- properties
-    # -------------------------------------------------------------------------------------------
+    # ---- properties ----------------------------------------------------------------------------------------
     @property
     def duration_s(self) -> float:
         """Duration of the phases (the hold after them not counted) [s]."""
@@ -107,8 +105,7 @@ class JerkProfile:
                 vals.append(self.v_knots_mps[k] + a * tau + j * tau * tau / 2)
         return min(vals)
 
-    # ---- evaluation
-    # -------------------------------------------------------------------------------------------
+    # ---- evaluation ----------------------------------------------------------------------------------------
     def _phase_index(self, t_s: float) -> int:
         t = self.t_knots_s
         lo, hi = 0, len(self.phases)
@@ -179,8 +176,7 @@ class JerkProfile:
             return math.inf
         return self.t_knots_s[-1] + (s_m - sk[-1]) / v_end
 
-    # ---- composition
-    # ------------------------------------------------------------------------------------------
+    # ---- composition ---------------------------------------------------------------------------------------
     def then(self, phases: list[Phase] | tuple[Phase, ...]) -> JerkProfile:
         """This profile followed by more phases."""
         return JerkProfile(self.v0_mps, self.a0_mps2, (*self.phases, *phases))
@@ -224,8 +220,7 @@ def _solve_cubic_time(ds: float, v: float, a: float, j: float, dur: float) -> fl
     return t
 
 
-# ---- builders
-# ---------------------------------------------------------------------------------------------------
+# ---- builders ----------------------------------------------------------------------------------------------
 def settle_speed_mps(v0_mps: float, a0_mps2: float, jerk_mps3: float) -> float:
     """Speed reached by ramping the acceleration from ``a0`` to zero at the jerk limit [m/s]."""
     return v0_mps + a0_mps2 * abs(a0_mps2) / (2.0 * jerk_mps3)
@@ -382,8 +377,7 @@ def stop_at(
     return best
 
 
-# ---- cost
-# ---------------------------------------------------------------------------------------------------------
+# ---- cost --------------------------------------------------------------------------------------------------
 def profile_cost_g(
     profile: JerkProfile,
     fuel_model: FuelModel,
@@ -407,8 +401,7 @@ def profile_cost_g(
     return fuel, fuel + time_weight_g_per_s * t_end_s
 
 
-# ---- tracking
-# -----------------------------------------------------------------------------------------------------
+# ---- tracking ----------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class TrackingParams:
     """How a mode follows its planned profile and when it plans again."""

@@ -7,11 +7,14 @@ With ``dv = v_target - v_trig`` and ``tau = t - t_trig``, the speed-up of eq. (1
 so the change lasts ``4 |dv|`` seconds (``dv`` in m/s), starts with the acceleration ``3/4`` m/s^2 and ends
 with zero acceleration. After ``4 |dv|`` seconds the speed stays at the target.
 
-Eq. (19)-(20) as printed would move the speed the wrong way when ``v_lim,low < v_trig``: ``v_chg,dec`` of eq.
-(20) is then negative for ``tau > 0`` and eq. (19) subtracts it, raising the speed; its duration ``4
-(v_lim,low - v_trig)`` is negative as well. The intended speed-down, implemented here, is the mirror image of
-the speed-up: the same cubic with ``dv < 0`` and the duration ``4 |dv|``, so the speed decreases smoothly from
-``v_trig`` to ``v_lim,low`` with the deceleration ``3/4`` m/s^2 at the start and zero at the end.
+Eq. (19)-(20) as printed do not give a smooth speed-down when ``v_lim,low < v_trig``. Read with the duration
+``4 |dv|`` (the mirror of eq. 18), ``v_chg,dec = dv ((tau / (4 |dv|) - 1)^3 + 1)`` is negative and eq. (19)
+subtracts it: the speed moves the wrong way, up to ``v_trig + |dv|``. Read literally, with ``4 (v_lim,low -
+v_trig) < 0`` in the denominator, the cubic's argument never reaches zero: the speed passes ``v_lim,low``
+after ``1.04 |dv|`` s still decelerating at 1.19 m/s^2 and keeps falling (to ``v_trig - 7 |dv|`` at
+``4 |dv|`` s). The intended speed-down, implemented here, is the mirror image of the speed-up: the same cubic
+with ``dv < 0`` and the duration ``4 |dv|``, so the speed decreases smoothly from ``v_trig`` to
+``v_lim,low`` with the deceleration ``3/4`` m/s^2 at the start and zero at the end.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The SUMO backend: network and demand generation from a scenario, and :class:`SumoBackend`.
 
-Importing this package does not import SUMO (libsumo, traci, sumolib are imported when a simulation starts), so the
-rest of ecodrive and its tests run without SUMO installed.
+Importing this package does not import SUMO (libsumo, traci, sumolib are imported when a simulation starts),
+so the rest of ecodrive and its tests run without SUMO installed.
 """
 
 from ecodrive.sim.sumo.backend import SumoBackend

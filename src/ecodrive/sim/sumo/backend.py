@@ -1,21 +1,32 @@
-"""SumoBackend: the :class:`~ecodrive.sim.backend.Backend` protocol over Eclipse SUMO (libsumo, or traci for the GUI).
+"""SumoBackend: the :class:`~ecodrive.sim.backend.Backend` protocol over Eclipse SUMO.
 
-Every SUMO option that matters is explicit (SUMO's defaults are a trap for this use): step length
-``RunSpec.step_length_s``, the ballistic position update (``x += (v_old + v_new) / 2 dt``, as ecodrive's own
-integration), collisions detected on lanes and in junctions and only warned about (a collision is reported, the
-vehicles stay; nothing teleports), no teleporting of stuck vehicles, the run's seed.
+SUMO runs in this process through libsumo (one simulation per process), or as a separate process over traci
+when ``RunSpec.gui`` opens ``sumo-gui`` (or with ``SumoBackend(use_traci=True)``). Per-step reads of the ego
+go through subscriptions.
 
-When ecodrive drives the ego, SUMO's safety checks are off for it (speed mode 32) and it never changes lanes by
-itself (lane-change mode 0): :meth:`SumoBackend.apply` imposes the speed of the next step and commands lane changes,
-so a collision is a real failure of the controller, detected and reported in :attr:`EgoView.collisions`. At an
-all-way stop, ``EgoControl.cross_junction`` hands the crossing to SUMO's right-of-way logic (speed mode 31) until the
-ego is on the edge after the junction. ``apply(None)`` gives the ego back to SUMO's driver model.
+Every SUMO option that matters is explicit, SUMO's defaults being a trap here: step length
+``RunSpec.step_length_s``; the ballistic position update (``x += (v_old + v_new) / 2 dt``, as ecodrive's own
+integration); collisions checked on lanes and in junctions, with no safety margin, and only warned about
+(reported, the vehicles stay: nothing teleports and no trip is silently corrupted); no teleporting of stuck
+vehicles; the run's seed; one random stream per lane (``--thread-rngs``), so that the random driver behaviour
+of traffic that never meets the ego does not change with the ego. Before libsumo loads a run, the ``sumo``
+program loads its inputs once (``--end 0``): a broken input is reported with SUMO's own message instead of
+crashing the process.
 
-Positions: the arterial runs along x, so the ego's route position is the x of its front bumper; gaps to other
-vehicles are bumper to bumper along x. SUMO measures along the lanes in 3-D, ecodrive horizontally: they differ by
-less than 0.1 % on grades up to 4 %.
+When ecodrive drives the ego, SUMO's checks are off for it (speed mode 32) and it never changes lanes by
+itself (lane-change mode 0): :meth:`SumoBackend.apply` imposes the speed at the end of the next step and
+commands lane changes, so a collision is a real failure of the controller, detected and reported in
+``EgoView.collisions``. At an all-way stop, ``EgoControl.cross_junction`` hands the crossing to SUMO's
+right-of-way logic (speed mode 31) until the ego is on the edge after the junction. ``apply(None)`` gives the
+ego back to SUMO's driver model.
 
-SUMO is imported lazily (inside :meth:`SumoBackend.start`): importing this module needs neither libsumo nor traci.
+Positions. The arterial runs along x, so the ego's route position ``s_m`` is the x of its front bumper, and
+gaps to other vehicles and distances to stop lines are horizontal like it. SUMO's own distances run along the
+3-D lanes: longer by less than 0.1 % on grades up to 4 %. The ego enters at SUMO's "base" position: its front
+0.1 m past its length, ``s_m`` = 5.0 m for a 4.9 m car.
+
+SUMO is imported lazily (inside :meth:`SumoBackend.start`): importing this module needs neither libsumo nor
+traci.
 """
 
 from __future__ import annotations
@@ -49,7 +60,7 @@ LANE_CHANGE_MODE_ECODRIVE = 0
 LANE_CHANGE_MODE_SUMO = 1621
 """SUMO's default lane-change mode."""
 LANE_CHANGE_REQUEST_S = 2.0
-"""How long a commanded lane change stays requested [s] (SUMO's changes are instantaneous; it acts next step)."""
+"""How long a commanded lane change stays requested [s] (SUMO changes lanes instantly, at the next step)."""
 
 _SIGNAL_STATE: dict[str, SignalState] = {
     "G": "G", "g": "G", "O": "G", "o": "G",
@@ -64,12 +75,21 @@ class _LinkProgram:
     """A TLS program seen from one link: phase durations and the link's state in each."""
 
     durations_s: tuple[float, ...]
+    """Duration of each phase [s]."""
     states: tuple[SignalState, ...]
+    """The link's state in each phase."""
     program: SignalProgram | None
+    """The program as green/yellow/red and offset, when it is one such cycle."""
 
 
 class SumoBackend:
-    """Eclipse SUMO as an ecodrive backend. Construction only stores options; :meth:`start` builds and runs."""
+    """Eclipse SUMO as an ecodrive backend. The constructor only stores options; :meth:`start` builds and
+    runs.
+
+    ``bin_dir`` is the folder of SUMO's programs (default: ``$ECODRIVE_SUMO_BIN_DIR``, then the installed
+    package); ``extra_sumo_args`` are appended to SUMO's command line; ``use_traci`` runs SUMO over traci
+    without the GUI.
+    """
 
     name = "sumo"
 
@@ -90,7 +110,7 @@ class SumoBackend:
         self.extra_sumo_args = extra_sumo_args
         """More SUMO options, appended last (e.g. ``("--fcd-output", "fcd.xml")``)."""
         self.use_traci = use_traci
-        """Run SUMO as a separate process over traci even without the GUI (slower; several runs per process)."""
+        """Run SUMO over traci even without the GUI (a separate process: slower, several runs per process)."""
         self._conn: Any = None
         self._tc: Any = None
         self._recoverable: tuple[type[BaseException], ...] = ()
@@ -118,8 +138,9 @@ class SumoBackend:
         self._stop_edges: dict[str, str] = {}
         self._stop_line_m: dict[str, float] = {}
         self._scheduled: dict[str, float] = {}
+        self._last_view: EgoView | None = None
 
-    # --- lifecycle ----------------------------------------------------------------------------------------------
+    # --- lifecycle ------------------------------------------------------------------------------------------
 
     @property
     def network(self) -> SumoNetwork:
@@ -129,7 +150,7 @@ class SumoBackend:
         return self._net
 
     def files_for(self, spec: RunSpec) -> tuple[SumoNetwork, list[Path]]:
-        """Build (or take from the cache) the network and write the route files of a run: (network, route files)."""
+        """The network (built or from the cache) and the route files of a run (written unless cached)."""
         if spec.step_length_s <= 0 or spec.step_length_s > 1.0:
             raise SimulationError(f"step_length_s = {spec.step_length_s:g} s must be in (0, 1] s")
         root = Path(spec.work_dir) if spec.work_dir is not None else default_cache_root()
@@ -227,8 +248,8 @@ class SumoBackend:
             )
 
     def _preflight(self, args: list[str], net: SumoNetwork) -> None:
-        """Load the run's inputs once with the ``sumo`` program (``--end 0``) so that a broken input is reported
-        with SUMO's own message: libsumo may crash the whole process on a file it cannot load."""
+        """Load the run's inputs once with the ``sumo`` program (``--end 0``) so that a broken input is
+        reported with SUMO's own message: libsumo may crash the whole process on a file it cannot load."""
         exe = find_binary("sumo", self.bin_dir)
         try:
             run_tool(
@@ -271,7 +292,7 @@ class SumoBackend:
         try:
             traci.start(args, label=label)
         except Exception as exc:
-            raise SimulationError(f"SUMO (GUI) failed to start: {exc}\ncommand: {' '.join(args)}") from None
+            raise SimulationError(f"SUMO (traci) failed to start: {exc}\ncommand: {' '.join(args)}") from None
         self._conn = traci.getConnection(label)
 
     def close(self) -> None:
@@ -287,10 +308,10 @@ class SumoBackend:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # --- calls into SUMO ------------------------------------------------------------------------------------------
+    # --- calls into SUMO ---------------------------------------------------------------------------------
 
     def _call(self, fn: Callable[[Any], T], what: str) -> T:
-        """Run ``fn(connection)``; any SUMO failure becomes a :class:`SimulationError` (and the run is closed)."""
+        """Run ``fn(connection)``; a SUMO failure becomes a :class:`SimulationError` (a fatal one closes)."""
         if self._conn is None:
             raise SimulationError(f"SumoBackend: cannot {what}: the simulation is not running (call start())")
         try:
@@ -306,7 +327,7 @@ class SumoBackend:
                 + (" - the simulation was closed" if fatal else "")
             ) from None
 
-    # --- stepping -------------------------------------------------------------------------------------------------
+    # --- stepping ------------------------------------------------------------------------------------------
 
     def advance(self) -> None:
         """Advance one step and record departures, arrivals and collisions. Raises ``SimulationError``."""
@@ -383,10 +404,14 @@ class SumoBackend:
         c.vehicle.setLaneChangeMode(EGO_ID, LANE_CHANGE_MODE_ECODRIVE)
         self._controlled = True
 
-    # --- control --------------------------------------------------------------------------------------------------
+    # --- control -------------------------------------------------------------------------------------------
 
     def apply(self, control: EgoControl | None) -> None:
-        """Impose the ego's speed for the next step (and a lane change); ``None`` leaves the ego to SUMO."""
+        """Impose the ego's speed for the next step (and a lane change); ``None`` leaves the ego to SUMO.
+
+        A control takes the ego over (speed mode 32, lane-change mode 0), also from SUMO's driver; ``None``
+        hands it back (SUMO's default modes). Before the ego enters and after it left, this does nothing.
+        """
         if not self._ego_in:
             return
         self._call(lambda c: self._apply(c, control), "control the ego")
@@ -421,7 +446,7 @@ class SumoBackend:
                 self._lc_target = target
                 self._lc_until_s = self._t_s + LANE_CHANGE_REQUEST_S
 
-    # --- reading --------------------------------------------------------------------------------------------------
+    # --- reading -------------------------------------------------------------------------------------------
 
     def read(self) -> EgoView:
         """The ego and what is around it now."""
@@ -437,7 +462,9 @@ class SumoBackend:
             )
         if not self._ego_in:
             return EgoView(t_s=self._t_s, entered=False, arrived=False)
-        return self._call(self._read, "read the ego")
+        view = self._call(self._read, "read the ego")
+        self._last_view = view
+        return view
 
     def _read(self, c: Any) -> EgoView:
         assert self._spec is not None
@@ -537,8 +564,10 @@ class SumoBackend:
             phase = int(tls.getPhase(tls_id))
             n = len(prog.durations_s)
             if n and next_switch <= self._t_s + 1e-6:
-                # SUMO switches a light at the start of the step that begins at the switch time: the state the ego
-                # meets over the next step is already the next phase's (so the view equals Signal.state_at(t)).
+                # SUMO switches a light at the start of the step that begins at the switch time: the state the
+                # ego
+                # meets over the next step is already the next phase's (so the view equals
+                # Signal.state_at(t)).
                 phase = (phase + 1) % n
                 state = prog.states[phase]
                 next_switch += prog.durations_s[phase]
@@ -553,7 +582,7 @@ class SumoBackend:
         return tuple(out)
 
     def _link_program(self, c: Any, tls_id: str, link_index: int) -> _LinkProgram:
-        """The active program of a TLS for one link, from SUMO's own definition (cached; programs are static)."""
+        """The active program of a TLS for one link, from SUMO's own definition (cached, being static)."""
         key = (tls_id, link_index)
         if key in self._link_programs:
             return self._link_programs[key]
@@ -575,7 +604,7 @@ class SumoBackend:
     def _program(
         self, c: Any, tls_id: str, durations: tuple[float, ...], states: tuple[SignalState, ...]
     ) -> SignalProgram | None:
-        """The program as green/yellow/red with the time green begins (None unless it is one G, Y, R cycle)."""
+        """The program as green, yellow, red and the time green begins (None unless it is one such cycle)."""
         n = len(durations)
         starts = [k for k in range(n) if states[k] == "G" and states[k - 1] != "G"]
         runs = sum(1 for k in range(n) if states[k] != states[k - 1])
@@ -612,7 +641,7 @@ class SumoBackend:
             return bool(is_open)
         return not bool(has_foe)
 
-    # --- traffic --------------------------------------------------------------------------------------------------
+    # --- traffic -------------------------------------------------------------------------------------------
 
     def departures(self) -> list[tuple[str, float]]:
         """(vehicle id, departure time [s]) of every background vehicle that entered so far, in order."""

@@ -1,9 +1,9 @@
 """Finding SUMO's programs (``sumo``, ``sumo-gui``, ``netconvert``) and running them with actionable errors.
 
 Lookup order: an explicit folder passed by the caller, then the folder named by the environment variable
-``ECODRIVE_SUMO_BIN_DIR``, then :func:`sumolib.checkBinary` (``$SUMO_HOME/bin`` or the ``eclipse-sumo`` package).
-Setting ``ECODRIVE_SUMO_BIN_DIR`` to a folder makes ecodrive use only that folder (no fallback), which is also how a
-test points the lookup at a missing installation.
+``ECODRIVE_SUMO_BIN_DIR``, then :func:`sumolib.checkBinary` (``$SUMO_HOME/bin`` or the ``eclipse-sumo``
+package). Setting ``ECODRIVE_SUMO_BIN_DIR`` to a folder makes ecodrive use only that folder (no fallback),
+which is also how a test points the lookup at a missing installation.
 """
 
 from __future__ import annotations
@@ -47,14 +47,15 @@ def find_binary(name: str, bin_dir: Path | str | None = None) -> Path:
     path = Path(found) if os.path.sep in found else Path(shutil.which(found) or found)
     if not (path.is_file() and os.access(path, os.X_OK)):
         raise SimulationError(
-            f"SUMO program {name!r} not found ($SUMO_HOME/bin, the eclipse-sumo package, PATH): {INSTALL_HINT}, "
+            f"SUMO program {name!r} not found ($SUMO_HOME/bin, the eclipse-sumo package, PATH): "
+            f"{INSTALL_HINT}, "
             f"or set {BIN_DIR_ENV}"
         )
     return path
 
 
 def run_tool(args: list[str], what: str, cwd: Path, timeout_s: float = 300.0) -> str:
-    """Run a SUMO program; return its combined output, or raise :class:`SimulationError` with its last lines."""
+    """Run a SUMO program; return its output, or raise :class:`SimulationError` with its last lines."""
     env = dict(os.environ)
     try:
         proc = subprocess.run(

@@ -1,30 +1,35 @@
 """Scenario -> SUMO network: plain-XML nodes, edges and signal programs, built with ``netconvert`` and cached.
 
-Geometry. The arterial runs along the x axis: route position ``s`` [m] is the x coordinate (coordinates are not
-normalised), eastbound (the ego's direction, lanes at y < 0) and westbound (y > 0), with the scenario's lanes per
-direction. Nodes sit at segment boundaries (speed-limit changes) and at intersections; every edge carries a 3-D shape
-with a point at each segment boundary it spans, so the elevation is the Route's piecewise-linear profile exactly and
-SUMO's slope (``vehicle.getSlope``, degrees) equals ``Route.grade_rad``. A cross street (one lane each way,
-``NetgenOptions.cross_street_length_m`` to each side, flat at the junction's elevation) meets the arterial at every
-signal and STOP sign.
+Geometry. The arterial runs along the x axis and route position ``s`` [m] is the x coordinate (netconvert's
+coordinate normalisation is off): eastbound (the ego's direction, lanes at y < 0) and westbound (y > 0), with
+the scenario's lanes per direction. Nodes sit at segment boundaries (where speed limits change) and at
+intersections. The elevation is the Route's piecewise-linear profile: every node has its z, every edge a 3-D
+shape with a point at each segment boundary it spans, and after netconvert the z of every arterial lane
+(internal lanes of straight movements included) is rewritten from the Route with its 3-D length (netconvert
+re-derives the z where it cuts an edge at a junction, which bent the profile where a grade changes at a stop
+line). SUMO's slope (``vehicle.getSlope``, degrees) is then ``Route.grade_rad``. A cross street (one lane each
+way, :attr:`NetgenOptions.cross_street_length_m` to each side, flat at the junction's elevation) meets the
+arterial at every signal and STOP sign.
 
-Stop lines. A junction has a depth (the cross street's width plus the corner radius); ``netconvert`` cuts the
-arterial there. The scenario's ``position_m`` is the eastbound *stop line*, so the junction's centre is placed at
-``position_m + half_depth`` where ``half_depth`` is measured on a first build; the second build puts every eastbound
-stop line at ``position_m`` (checked to 5 cm). A segment boundary within ``NetgenOptions.merge_margin_m`` of a
-junction gets no node of its own: its elevation kink stays exact (shape point), its speed-limit change moves to the
-junction (the edge takes the limit of the segment covering most of its length).
+Stop lines. A junction has a depth (the cross street's width plus the corner radius) and netconvert cuts the
+arterial there. The scenario's ``position_m`` is the eastbound stop line, so the junction's centre is placed
+at ``position_m`` + half the depth, measured on a first build; the final build has every eastbound stop line
+at ``position_m`` (checked to 5 cm). A segment boundary within :attr:`NetgenOptions.merge_margin_m` of a
+junction gets no node of its own (a signal on a segment boundary is one node): its grade change stays exact (a
+shape point), its speed-limit change moves to the junction (an edge takes the limit of the segment covering
+most of it).
 
-Signals. The junction of a signal is a ``traffic_light`` node whose TLS id is the scenario's signal id (e.g. ``tl1``).
-Its static program (written by ecodrive, loaded with ``--tllogic-files``) is: arterial green ``green_s``, arterial
-yellow ``yellow_s``, all-red, cross green, cross yellow, all-red; the arterial's red time is shared by the two
-all-reds, the cross yellow and the cross green. The program starts with the arterial green and its offset makes the
-green begin at ``offset_s`` modulo the cycle, as :meth:`ecodrive.route.Signal.state_at` says. STOP signs are
+Signals. The junction of a signal is a ``traffic_light`` node whose TLS id is the scenario's signal id
+(``tl1``). Its static program, written by ecodrive and loaded with ``--tllogic-files``: arterial green
+``green_s``, arterial yellow ``yellow_s``, all-red, cross green, cross yellow, all-red (the arterial's red
+holds the two all-reds and the cross street's green and yellow); left turns yield (``g``). It starts with the
+arterial green and its ``offset`` is ``offset_s``: SUMO's offset is the time at which the program's first
+phase begins (modulo the cycle), which is :meth:`ecodrive.route.Signal.state_at`'s convention. STOP signs are
 ``allway_stop`` junctions.
 
-Caching. Files go to ``<cache root>/<scenario fingerprint>-<options hash>/`` (the cache root is ``RunSpec.work_dir``
-or ``$XDG_CACHE_HOME/ecodrive/sumo``), built in a temporary folder and renamed into place, so concurrent runs never see
-a half-written network.
+Caching. Files go to ``<cache root>/<scenario fingerprint>-<hash of generator version and options>/``; the
+cache root is ``RunSpec.work_dir`` or ``$XDG_CACHE_HOME/ecodrive/sumo``. A network is built in a temporary
+folder and renamed into place, so concurrent runs never see a half-written one.
 """
 
 from __future__ import annotations
@@ -62,13 +67,13 @@ class NetgenOptions:
     """Choices the scenario does not make (cross streets, the cross street's share of a signal's red)."""
 
     cross_street_length_m: float = 300.0
-    """Length of each cross-street arm from the arterial (the brief's "a few hundred metres each side") [m]."""
+    """Length of each cross-street arm from the arterial: room for a queue at a red light [m]."""
     cross_speed_limit_mps: float = 25.0 * MPH_TO_MPS
     """Speed limit of the cross streets: 25 mph, a residential street in Ohio (ORC 4511.21) [m/s]."""
     cross_yellow_s: float = 3.0
     """Yellow of the cross street: 3 s, the ITE minimum for 25-30 mph approaches [s]."""
     all_red_s: float = 1.5
-    """All-red clearance after each yellow (1-2 s typical, ITE) [s]; shortened when the arterial's red is short."""
+    """All-red clearance after each yellow (1-2 s typical, ITE) [s]; shortened for a short arterial red."""
     merge_margin_m: float = 5.0
     """A segment boundary closer than this to a junction's edge gets no node of its own [m]."""
     min_end_margin_m: float = 20.0
@@ -84,6 +89,7 @@ class Intersection:
     id: str
     """The scenario's signal or STOP sign id (also the SUMO node id and, for a signal, the TLS id)."""
     kind: Literal["signal", "stop"]
+    """A traffic light or an all-way STOP sign."""
     position_m: float
     """Eastbound stop line [m along the route]."""
     center_m: float
@@ -149,9 +155,10 @@ class SumoNetwork:
 
 @dataclass(frozen=True)
 class PhasePlan:
-    """One signal's program as (duration, arterial state, cross state) phases; states are ``G``, ``y`` or ``r``."""
+    """One signal's program: phases and SUMO's offset."""
 
     phases: tuple[tuple[float, str, str], ...]
+    """(duration [s], arterial state, cross-street state), states ``G``, ``y`` or ``r``."""
     offset_s: float
     """SUMO's ``offset`` attribute [s]."""
 
@@ -177,8 +184,9 @@ def signal_plan(signal: Signal, options: NetgenOptions) -> PhasePlan:
         phases.append((cross_yellow, "r", "y"))
     if all_red > 0:
         phases.append((all_red, "r", "r"))
-    # SUMO's offset shifts the program's start: at time t the program is at (t - offset) mod cycle... (checked by the
-    # tests against Signal.state_at), so the offset is the time at which the arterial green begins.
+    # SUMO's offset is the time the first phase (the arterial green) begins, modulo the cycle (the tests
+    # compare
+    # SUMO's state with Signal.state_at at every step).
     return PhasePlan(tuple(phases), signal.offset_s % signal.cycle_s)
 
 
@@ -204,7 +212,7 @@ def build_network(
     options: NetgenOptions | None = None,
     bin_dir: Path | None = None,
 ) -> SumoNetwork:
-    """The SUMO network of a scenario, built with netconvert or taken from the cache. Raises ``SimulationError``."""
+    """The SUMO network of a scenario, built with netconvert or from the cache. Raises ``SimulationError``."""
     options = options if options is not None else NetgenOptions()
     root = Path(cache_root) if cache_root is not None else default_cache_root()
     folder = root / network_key(scenario, options)
@@ -239,7 +247,7 @@ def build_network(
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-# --- layout -------------------------------------------------------------------------------------------------------
+# --- layout -----------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -256,7 +264,8 @@ def _check_spacing(route: Route, options: NetgenOptions) -> None:
             or item.position_m > route.length_m - options.min_end_margin_m
         ):
             raise SimulationError(
-                f"cannot build the SUMO network of {route.name!r}: {item.id} at {item.position_m:g} m is closer than "
+                f"cannot build the SUMO network of {route.name!r}: {item.id} at {item.position_m:g} m is "
+                f"closer than "
                 f"{options.min_end_margin_m:g} m to an end of the {route.length_m:g} m route"
             )
 
@@ -291,7 +300,7 @@ def _edge_speed_mps(route: Route, x0: float, x1: float) -> float:
 
 
 def _shape(route: Route, x0: float, x1: float) -> str:
-    """3-D polyline (y = 0) from x0 to x1 with a point at every segment boundary in between (Route elevations)."""
+    """3-D polyline (y = 0) from x0 to x1 with a point at every segment boundary in between (Route's z)."""
     lo, hi = min(x0, x1), max(x0, x1)
     inner = sorted({float(b) for b in route.segment_end_m[:-1] if lo + 1e-6 < b < hi - 1e-6}, reverse=x1 < x0)
     return " ".join(f"{x:.4f},0,{float(route.elevation_m(x)):.4f}" for x in (x0, *inner, x1))
@@ -300,7 +309,7 @@ def _shape(route: Route, x0: float, x1: float) -> str:
 def _write_plain(
     route: Route, nodes: list[_Node], folder: Path, options: NetgenOptions, half_depth_m: float
 ) -> tuple[list[str], list[str], list[Intersection]]:
-    """Write ``net.nod.xml`` and ``net.edg.xml``; return the eastbound and westbound edge ids and intersections."""
+    """Write ``net.nod.xml`` and ``net.edg.xml``; return the east/westbound edge ids and intersections."""
     nod = ET.Element("nodes")
     edg = ET.Element("edges")
     arm = options.cross_street_length_m
@@ -375,7 +384,7 @@ def _write_xml(root: ET.Element, path: Path) -> None:
     path.write_text(ET.tostring(root, encoding="unicode", xml_declaration=False) + "\n", encoding="utf-8")
 
 
-# --- netconvert passes --------------------------------------------------------------------------------------------
+# --- netconvert passes -------------------------------------------------------------------------------------
 
 
 def _netconvert(folder: Path, options: NetgenOptions, bin_dir: Path | None, tll: bool) -> Path:
@@ -464,12 +473,13 @@ def _is_arterial(edge_id: str) -> bool:
 
 
 def _fix_arterial_elevation(net_file: Path, route: Route, options: NetgenOptions) -> ET.Element:
-    """Rewrite the z of every arterial lane (and straight internal lane) from the Route; return the new tree's root.
+    """Rewrite the z of every arterial lane (straight internal lanes included) from the Route; return the
+    root.
 
-    netconvert keeps a plain edge's 3-D shape, but where it cuts an edge at a junction it re-derives the elevation of
-    the cut point from nearby shape points and the node, which bends the profile where a grade changes at a stop
-    line. Rewriting the lanes' z (with a point at each segment boundary) and their 3-D lengths makes SUMO's slope
-    equal ``Route.grade_rad`` everywhere along the arterial, junctions included.
+    netconvert keeps a plain edge's 3-D shape, but where it cuts an edge at a junction it re-derives the z of
+    the cut point from nearby shape points and the node, which bends the profile where a grade changes at a
+    stop line. Rewriting the lanes' z (with a point at each segment boundary) and their 3-D lengths makes
+    SUMO's slope equal ``Route.grade_rad`` along the whole arterial, junctions included.
     """
     tree = _parse_tree(net_file)
     root = tree.getroot()
@@ -530,7 +540,8 @@ def _build_into(
     half_depth = first.position_m - _lane_end_x(root, probe.east_in)
     if not 0.5 < half_depth < 50.0:
         raise SimulationError(f"unexpected junction depth {2 * half_depth:.2f} m in the generated network")
-    # Pass 2: centres moved so that the eastbound stop lines are at the scenario's positions; own signal programs.
+    # Pass 2: centres moved so that the eastbound stop lines are at the scenario's positions; own signal
+    # programs.
     east, west, inters = _write_plain(route, _layout(route, half_depth, options), folder, options, half_depth)
     root = _parse_net(_netconvert(folder, options, bin_dir, tll=False))
     _write_tll(route, root, inters, folder, options)

@@ -120,18 +120,21 @@ def test_chooses_the_cheaper_of_two_feasible_options() -> None:
     assert f_chosen < f_other
 
 
-def test_time_weight_makes_a_later_arrival_win_only_if_it_saves_fuel() -> None:
-    d, v0 = 300.0, 15.0
-    signal = Signal("tl", d, 44.0, 30.0, 4.0, 16.0 - 30.0)  # green ends in 16 s, next green at 30 s
+def test_arrives_later_in_the_window_only_where_that_saves_fuel() -> None:
+    """285 m from a light whose green ends in 23 s, at 8 m/s: keeping the speed is too slow. Accelerating just
+    enough arrives later in the window than accelerating to the limit, and burns less fuel for it."""
+    d, v0 = 285.0, 8.0
+    signal = Signal("tl", d, 65.0, 30.0, 4.0, 23.0 - 30.0)
     msg = spat_message(signal, 0.0, d)
     cands = pass_candidates(
-        d, 0.0, v0, 0.0, LIMIT_MPS, green_windows(msg, 0.0, 3, 10.0), PARAMS, PassAtGreenParams(), FUEL, v0
+        d, 0.0, v0, 0.0, LIMIT_MPS, green_windows(msg, 0.0, 3, 10.0), PARAMS, PAG, FUEL, v0
     )
     best = choose_pass(cands)
-    assert best is not None
-    for c in cands:
-        if c.window == best.window and c.arrival_time_s < best.arrival_time_s:
-            assert best.fuel_g < c.fuel_g, "a later arrival was chosen without saving fuel"
+    assert best is not None and best.option == "accelerate"
+    earlier = [c for c in cands if c.window == best.window and c.arrival_time_s < best.arrival_time_s - 1e-6]
+    assert earlier, "the chosen pass should not be the earliest one here"
+    assert all(best.fuel_g < c.fuel_g for c in earlier), "a later arrival was chosen without saving fuel"
+    assert best.target_speed_mps < LIMIT_MPS - 1.0
 
 
 windows_cases = st.tuples(

@@ -50,10 +50,25 @@ obeys it) [m/s^2]."""
 CarFollowing = Literal["acc", "cacc", "eco-cacc", "auto"]
 
 
+CLOSING_BRAKE_ONSET_MPS2 = 0.5
+"""Car following also brakes at the constant deceleration that matches a slower lead's speed at the standstill
+gap once that deceleration exceeds this: a kinematic guard for approaching a queue, which the linear spacing laws
+answer late (they would then need the safety layer) [m/s^2]."""
+CLOSING_STANDSTILL_GAP_M = 4.0
+"""Gap the kinematic guard aims to keep when it matches the lead's speed [m]."""
 CREEP_MAX_SPEED_MPS = 2.0
 """Top speed of the creep up to a STOP line after stopping short of it behind a queue [m/s]."""
 CREEP_ACCEL_MPS2 = 0.8
 """Acceleration of that creep [m/s^2]."""
+
+
+def closing_brake_mps2(speed_mps: float, lead_speed_mps: float, gap_m: float) -> float:
+    """Constant acceleration that brings the ego to the lead's speed with ``CLOSING_STANDSTILL_GAP_M`` left
+    (0 when not closing) [m/s^2]."""
+    if speed_mps <= lead_speed_mps:
+        return 0.0
+    room = max(gap_m - CLOSING_STANDSTILL_GAP_M, 0.1)
+    return -(speed_mps**2 - lead_speed_mps**2) / (2.0 * room)
 
 
 def creep_accel_mps2(speed_mps: float, distance_to_line_m: float, params: ControllerParams) -> float:
@@ -459,6 +474,10 @@ class HighLevelController:
         cf = self._car_following(obs)
         if cf is not None and cf[0] < a:
             a, mode, reason = cf
+        if cf is not None and obs.lead is not None:
+            a_kin = closing_brake_mps2(obs.speed_mps, obs.lead.speed_mps, obs.lead.gap_m)
+            if a_kin < -CLOSING_BRAKE_ONSET_MPS2 and a_kin < a:
+                a, mode, reason = a_kin, cf[1], f"braking behind slower lead {obs.lead.id}"
         # hard constraints from the map: never above the speed limit, here or where it drops ahead
         a = min(a, (obs.speed_limit_mps - obs.speed_mps) / dt)
         if obs.next_speed_limit_mps is not None and obs.next_speed_limit_mps < obs.speed_mps:

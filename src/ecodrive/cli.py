@@ -77,7 +77,9 @@ def _cmd_eco_cruise(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     profile.to_csv(out / "profile.csv")
-    plot_eco_cruise(route, profile, out / "eco_cruise.png", title=f"Eco-Cruise on {sc.name} ({fuel_name} model)")
+    plot_eco_cruise(
+        route, profile, out / "eco_cruise.png", title=f"Eco-Cruise on {sc.name} ({fuel_name} model)"
+    )
     l100 = profile.fuel_g / vehicle.fuel_density_g_per_l / route.length_m * 1e5
     write_json(
         out / "eco_cruise.json",
@@ -91,7 +93,10 @@ def _cmd_eco_cruise(args: argparse.Namespace) -> int:
             "l_per_100km": l100,
         },
     )
-    print(f"Eco-Cruise on {sc.name}: fuel {profile.fuel_g:.2f} g, trip time {profile.trip_time_s:.1f} s ", end="")
+    print(
+        f"Eco-Cruise on {sc.name}: fuel {profile.fuel_g:.2f} g, trip time {profile.trip_time_s:.1f} s ",
+        end="",
+    )
     print(f"(without waits), {l100:.2f} L/100 km; wrote {out / 'profile.csv'} and {out / 'eco_cruise.png'}")
     return 0
 
@@ -137,7 +142,9 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
     for name in builtin_scenarios():
         sc = load_scenario(name)
-        print(f"{name}: {sc.length_m:.0f} m, {len(sc.route.signals)} signals, {len(sc.route.stop_signs)} STOP signs")
+        print(
+            f"{name}: {sc.length_m:.0f} m, {len(sc.route.signals)} signals, {len(sc.route.stop_signs)} STOP signs"
+        )
     return 0
 
 

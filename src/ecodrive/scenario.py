@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import hashlib
+import itertools
 import json
 import math
 import tomllib
@@ -101,7 +102,9 @@ class TrafficSpec(_Model):
     """Background traffic, generated identically for every case with the same seed."""
 
     arterial_veh_per_hour: float = Field(ge=0, le=3000, description="Flow in each direction [veh/h].")
-    cross_veh_per_hour: float = Field(default=0.0, ge=0, le=1500, description="Flow per cross approach [veh/h].")
+    cross_veh_per_hour: float = Field(
+        default=0.0, ge=0, le=1500, description="Flow per cross approach [veh/h]."
+    )
     v2v_share: float = Field(default=1.0, ge=0, le=1, description="Share of traffic equipped with V2V.")
     erratic_share: float = Field(default=0.0, ge=0, le=1, description="Share of erratic drivers.")
     seed: int = Field(default=42, ge=0, le=2**31 - 1, description="Random seed of the demand and of SUMO.")
@@ -127,7 +130,9 @@ class ControllerSpec(_Model):
 
     ds_m: float = Field(default=2.0, gt=0, le=50, description="DP stage length [m].")
     dv_mps: float = Field(default=0.1, gt=0, le=2, description="DP speed resolution [m/s].")
-    time_weight_g_per_s: float = Field(default=0.8, ge=0, le=100, description="DP time weight [g/s] (see ecodrive.optimize).")
+    time_weight_g_per_s: float = Field(
+        default=0.8, ge=0, le=100, description="DP time weight [g/s] (see ecodrive.optimize)."
+    )
     comfort_accel_mps2: float = Field(default=1.5, gt=0, le=5, description="Comfort acceleration [m/s^2].")
     comfort_decel_mps2: float = Field(default=2.0, gt=0, le=8, description="Comfort deceleration [m/s^2].")
     jerk_limit_mps3: float = Field(default=2.0, gt=0, le=20, description="Comfort jerk limit [m/s^3].")
@@ -230,7 +235,11 @@ def _error_from_pydantic(file: str, err: ValidationError) -> ScenarioError:
     if etype == "extra_forbidden":
         allowed = _fields_at(loc)
         close = difflib.get_close_matches(str(loc[-1]), allowed, n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else (f"; allowed: {', '.join(allowed)}" if allowed else "")
+        hint = (
+            f"; did you mean '{close[0]}'?"
+            if close
+            else (f"; allowed: {', '.join(allowed)}" if allowed else "")
+        )
         return ScenarioError(file, key, f"unknown key{hint}")
     reason = _TYPE_WORDS.get(etype) or first["msg"].removeprefix("Value error, ")
     if etype in _TYPE_WORDS and etype != "missing":
@@ -264,7 +273,7 @@ def _check_layout(file: str, sc: Scenario) -> None:
                 )
             points.append((item.position_m, key))
     points.sort()
-    for (p0, k0), (p1, k1) in zip(points, points[1:], strict=False):
+    for (p0, k0), (p1, k1) in itertools.pairwise(points):
         if p1 - p0 < MIN_INTERSECTION_SPACING_M:
             raise ScenarioError(
                 file, k1, f"{p1:g} m is within {MIN_INTERSECTION_SPACING_M:g} m of {k0} at {p0:g} m"
@@ -275,7 +284,9 @@ def _check_layout(file: str, sc: Scenario) -> None:
         raise ScenarioError(file, "route.signals/stop_signs id", f"duplicate id {sorted(dup)[0]!r}")
     if sc.ego.lane_index >= sc.route.lanes_per_direction:
         raise ScenarioError(
-            file, "ego.lane_index", f"{sc.ego.lane_index} but the route has {sc.route.lanes_per_direction} lanes"
+            file,
+            "ego.lane_index",
+            f"{sc.ego.lane_index} but the route has {sc.route.lanes_per_direction} lanes",
         )
     from ecodrive.vehicle.params import validate_overrides
 
@@ -296,7 +307,9 @@ def _check_layout(file: str, sc: Scenario) -> None:
     if sc.controller.fuel_model not in FUEL_MODELS:
         close = difflib.get_close_matches(sc.controller.fuel_model, list(FUEL_MODELS), n=1)
         hint = f"; did you mean '{close[0]}'?" if close else f"; known: {', '.join(FUEL_MODELS)}"
-        raise ScenarioError(file, "controller.fuel_model", f"unknown fuel model {sc.controller.fuel_model!r}{hint}")
+        raise ScenarioError(
+            file, "controller.fuel_model", f"unknown fuel model {sc.controller.fuel_model!r}{hint}"
+        )
 
 
 def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:
@@ -331,7 +344,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         source = str(name_or_path)
         if not path.is_file():
             known = ", ".join(builtin_scenarios())
-            raise ScenarioError(source, "(file)", f"no such file and not a built-in scenario (built-in: {known})")
+            raise ScenarioError(
+                source, "(file)", f"no such file and not a built-in scenario (built-in: {known})"
+            )
         try:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
@@ -343,5 +358,3 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not data:
         raise ScenarioError(source, "(file)", "empty scenario: required keys name and [route] missing")
     return scenario_from_dict(data, source)
-
-

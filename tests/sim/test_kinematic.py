@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from ecodrive.errors import SimulationError
@@ -23,19 +25,23 @@ def test_integrates_trapezoidal_and_reports_signal_truth() -> None:
     spec = _spec()
     be.start(spec)
     view = be.read()
+    s0 = view.s_m
+    assert s0 == pytest.approx(spec.vehicle.length_m + 0.1)  # rear just past the start, as SUMO places it
     assert view.entered and not view.arrived
-    assert view.t_s == pytest.approx(spec.scenario.ego.depart_s)
+    assert view.t_s == pytest.approx(spec.scenario.ego.depart_s + spec.step_length_s)
     # accelerate at 1 m/s^2 for 10 s: s = 50 m, v = 10 m/s
     for k in range(100):
         be.apply(EgoControl(speed_mps=(k + 1) * 0.1, accel_mps2=1.0))
         be.advance()
     view = be.read()
     assert view.speed_mps == pytest.approx(10.0)
-    assert view.s_m == pytest.approx(50.0)
+    # 50 m along the slope, horizontally 50 cos(grade) (the first segment's grade is constant)
+    grade = float(spec.route.grade_rad(s0))
+    assert view.s_m == pytest.approx(s0 + 50.0 * math.cos(grade))
     assert view.accel_mps2 == pytest.approx(1.0)
     first = spec.route.signals[0]
     assert view.signals[0].signal_id == first.id
-    assert view.signals[0].distance_m == pytest.approx(first.position_m - 50.0)
+    assert view.signals[0].distance_m == pytest.approx(first.position_m - view.s_m)
     assert view.signals[0].state == first.state_at(view.t_s)
     assert view.signals[0].next_switch_s == pytest.approx(view.t_s + first.time_to_switch_s(view.t_s))
 

@@ -45,7 +45,8 @@ def test_case1_stops_at_every_light_and_stop_sign_on_the_line(case1: RunResult) 
         near = d[(d >= -1.0) & (d <= 5.0)]
         assert len(near) >= 1, f"no stop at {item.id}"
         assert 0.0 <= near.min() <= 0.5, f"{item.id}: stopped {near.min():.2f} m before the line"
-    assert summary["distance_m"] == pytest.approx(route.length_m, abs=1.5)
+    # from the start (rear on the start line, front 5 m in) to a stop at the end
+    assert summary["distance_m"] == pytest.approx(route.length_m - 5.0, abs=1.5)
     assert summary["max_speed_over_limit_mps"] <= 0.1
     assert 250 < summary["fuel_g"] < 700
 
@@ -81,8 +82,19 @@ def test_same_inputs_same_summary(case1: RunResult) -> None:
 def test_cli_simulate_kinematic(tmp_path: Path) -> None:
     out = tmp_path / "case1"
     proc = subprocess.run(
-        [sys.executable, "-m", "ecodrive", "simulate", "arlington", "--case", "1", "--backend", "kinematic"]
-        + ["--out", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "ecodrive",
+            "simulate",
+            "arlington",
+            "--case",
+            "1",
+            "--backend",
+            "kinematic",
+            "--out",
+            str(out),
+        ],
         capture_output=True,
         text=True,
         timeout=300,

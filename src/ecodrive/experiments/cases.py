@@ -56,9 +56,21 @@ CASES: dict[str, Case] = {
             stop_at_all_signals=True,
         ),
         Case("v2i", 2, "Eco-Cruise with Eco-Stop and PaG (no traffic)", with_traffic=False, v2i=True),
-        Case("acc", 3, "Eco-Cruise with Eco-Stop and PaG and ACC", with_traffic=True, v2i=True, car_following="acc"),
         Case(
-            "cacc", 4, "Eco-Cruise with Eco-Stop and PaG and CACC", with_traffic=True, v2i=True, car_following="cacc"
+            "acc",
+            3,
+            "Eco-Cruise with Eco-Stop and PaG and ACC",
+            with_traffic=True,
+            v2i=True,
+            car_following="acc",
+        ),
+        Case(
+            "cacc",
+            4,
+            "Eco-Cruise with Eco-Stop and PaG and CACC",
+            with_traffic=True,
+            v2i=True,
+            car_following="cacc",
         ),
         Case(
             "eco-cacc",

@@ -50,4 +50,6 @@ class EcoCruise:
         v_target = float(self.reference.speed_at(obs.s_m + d))
         a = track_speed_accel(obs.speed_mps, v_target, d)
         a = min(max(a, -self.params.comfort_decel_mps2), self.params.comfort_accel_mps2)
-        return Recommendation(speed_mps=float(self.reference.speed_at(obs.s_m)), accel_mps2=a, reason="DP profile")
+        return Recommendation(
+            speed_mps=float(self.reference.speed_at(obs.s_m)), accel_mps2=a, reason="DP profile"
+        )

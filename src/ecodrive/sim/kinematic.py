@@ -6,9 +6,14 @@ dynamics), so runs are fast, exact and deterministic. It serves every run withou
 
 from __future__ import annotations
 
+import math
+
 from ecodrive.control.observation import SignalProgram
 from ecodrive.errors import SimulationError
 from ecodrive.sim.backend import EgoControl, EgoView, RunSpec, SignalView
+
+SUMO_POSITION_EPS_M = 0.1
+"""SUMO's POSITION_EPS: a vehicle departing at "base" has its front this far past its own length [m]."""
 
 
 class KinematicBackend:
@@ -28,12 +33,20 @@ class KinematicBackend:
 
     def start(self, spec: RunSpec) -> None:
         if spec.with_traffic:
-            raise SimulationError("the kinematic backend runs the ego alone: use the sumo backend for traffic")
+            raise SimulationError(
+                "the kinematic backend runs the ego alone: use the sumo backend for traffic"
+            )
         if spec.ego_driver != "ecodrive":
-            raise SimulationError("the kinematic backend has no driver model of its own: use the sumo backend")
+            raise SimulationError(
+                "the kinematic backend has no driver model of its own: use the sumo backend"
+            )
         self._spec = spec
-        self._t_s = float(spec.scenario.ego.depart_s)
-        self._s_m = 0.0
+        # as in SUMO, which inserts a vehicle during the step that starts at its departure time, the ego is
+        # first seen one step after it
+        self._t_s = round(float(spec.scenario.ego.depart_s) + spec.step_length_s, 9)
+        # the ego enters with its rear just past the route's start, exactly as SUMO's departPos "base" places it
+        # (front at the vehicle's length plus SUMO's POSITION_EPS of 0.1 m), so both backends drive the same trip
+        self._s_m = float(spec.vehicle.length_m) + SUMO_POSITION_EPS_M
         self._v_mps = 0.0
         self._a_mps2 = 0.0
         self._lane = min(spec.scenario.ego.lane_index, spec.route.lanes_per_direction - 1)
@@ -80,7 +93,10 @@ class KinematicBackend:
         dt = spec.step_length_s
         ctl = self._next or EgoControl(speed_mps=self._v_mps, accel_mps2=0.0)
         v_new = max(0.0, ctl.speed_mps)
-        self._s_m += 0.5 * (self._v_mps + v_new) * dt
+        # positions along the route are horizontal (as in SUMO, whose vehicles move along the sloped lane): on a
+        # grade the ego covers its speed along the slope and cos(grade) of it horizontally
+        cos_g = math.cos(float(spec.route.grade_rad(self._s_m)))
+        self._s_m += 0.5 * (self._v_mps + v_new) * dt * cos_g
         self._a_mps2 = (v_new - self._v_mps) / dt
         self._v_mps = v_new
         if ctl.lane_change:

@@ -70,7 +70,7 @@ def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s:
 
 
 def eco_cruise_profile(
-    scenario: Scenario, route: Route, vehicle: VehicleParams, *, stop_at_signals: bool
+    scenario: Scenario, route: Route, vehicle: VehicleParams, *, stop_at_signals: bool, s_start_m: float = 0.0
 ) -> Any:
     """The Eco-Cruise DP profile for a scenario (stops at STOP signs; at signals too for the paper's case 1)."""
     from ecodrive.optimize import DPConfig, solve_eco_cruise
@@ -85,7 +85,13 @@ def eco_cruise_profile(
     )
     fuel = get_fuel_model(c.fuel_model, vehicle)
     return solve_eco_cruise(
-        route, vehicle, fuel, cfg, stop_at_signals=stop_at_signals, stop_at_stop_signs=True
+        route,
+        vehicle,
+        fuel,
+        cfg,
+        stop_at_signals=stop_at_signals,
+        stop_at_stop_signs=True,
+        s_start_m=s_start_m,
     )
 
 
@@ -166,7 +172,12 @@ class ObservationBuilder:
 
 
 def build_controller(
-    case: Case, scenario: Scenario, route: Route, vehicle: VehicleParams, params: ControllerParams
+    case: Case,
+    scenario: Scenario,
+    route: Route,
+    vehicle: VehicleParams,
+    params: ControllerParams,
+    s_start_m: float = 0.0,
 ) -> HighLevelController:
     """The high-level controller a case asks for, with its Eco-Cruise profile.
 
@@ -174,7 +185,9 @@ def build_controller(
     stops at STOP signs (the paper: Eco-Cruise "drives in a fuel economic manner around STOP signs") and the V2I
     modes handle signals and signs.
     """
-    profile = eco_cruise_profile(scenario, route, vehicle, stop_at_signals=case.stop_at_all_signals)
+    profile = eco_cruise_profile(
+        scenario, route, vehicle, stop_at_signals=case.stop_at_all_signals, s_start_m=s_start_m
+    )
     stops: list[MandatoryStop] = []
     if not case.v2i:
         stops += [MandatoryStop(s.id, s.position_m, "stop_sign") for s in route.stop_signs]
@@ -277,9 +290,7 @@ def run_case(
     dt = spec.step_length_s
     params = controller_params(scenario, vehicle, dt)
     fuel: FuelModel = get_fuel_model(fuel_model, vehicle)
-    controller = (
-        build_controller(case, scenario, route, vehicle, params) if case.driver == "ecodrive" else None
-    )
+    controller: HighLevelController | None = None
     observer = ObservationBuilder(
         route,
         params,
@@ -308,6 +319,9 @@ def run_case(
                 continue
             if t_enter is None:
                 t_enter = view.t_s
+                if case.driver == "ecodrive":
+                    # the Eco-Cruise profile starts where the ego enters (its rear on the route's start)
+                    controller = build_controller(case, scenario, route, vehicle, params, s_start_m=view.s_m)
             if view.t_s - t_enter > MAX_TRIP_S:
                 raise SimulationError(
                     f"the ego did not finish the route within {MAX_TRIP_S:g} s (stuck at s = {view.s_m:.1f} m)"

@@ -49,7 +49,9 @@ def accel_limits_mps2(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(a_min, a_max) the vehicle can produce at a speed and grade [m/s^2]: a_min from the brake limit eq. (11),
     a_max from the tractive force limit eq. (10) less the road load."""
-    a_max = (max_tractive_force_n(vp, speed_mps) - road_load_n(vp, speed_mps, grade_rad)) / vp.effective_mass_kg
+    a_max = (
+        max_tractive_force_n(vp, speed_mps) - road_load_n(vp, speed_mps, grade_rad)
+    ) / vp.effective_mass_kg
     a_min = np.full_like(np.asarray(a_max, dtype=float), -vp.max_brake_decel_mps2)
     return a_min, a_max
 

@@ -12,7 +12,6 @@ import difflib
 import math
 from dataclasses import dataclass, fields
 
-
 _PLAUSIBLE: dict[str, tuple[float, float]] = {
     "mass_kg": (400.0, 40_000.0),
     "inertia_factor": (1.0, 1.5),

@@ -6,6 +6,7 @@ segment (the elevation is linear between segment ends), speed limits are constan
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -142,10 +143,28 @@ class Route:
             lanes_per_direction=scenario.route.lanes_per_direction,
         )
 
+    def __post_init__(self) -> None:
+        # plain-Python copies for the scalar lookups of the control loop (numpy is slow on scalars)
+        object.__setattr__(self, "_ends", [float(x) for x in self.segment_end_m])
+        object.__setattr__(self, "_limits", [float(x) for x in self.segment_speed_limit_mps])
+        object.__setattr__(self, "_grades", [float(x) for x in self.segment_grade_rad])
+
     @property
     def length_m(self) -> float:
         """Total length [m]."""
         return float(self.segment_end_m[-1])
+
+    def _index_at(self, s_m: float) -> int:
+        ends: list[float] = self._ends  # type: ignore[attr-defined]
+        return min(bisect.bisect_right(ends, s_m), len(ends) - 1)
+
+    def speed_limit_at(self, s_m: float) -> float:
+        """Speed limit at one position [m/s] (scalar fast path of :meth:`speed_limit_mps`)."""
+        return self._limits[self._index_at(s_m)]  # type: ignore[attr-defined]
+
+    def grade_at(self, s_m: float) -> float:
+        """Grade at one position [rad] (scalar fast path of :meth:`grade_rad`)."""
+        return self._grades[self._index_at(s_m)]  # type: ignore[attr-defined]
 
     def segment_index(self, s_m: ArrayLike) -> np.ndarray:
         """Index of the segment holding each position (a boundary belongs to the segment after it)."""

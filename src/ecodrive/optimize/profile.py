@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import bisect
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, overload
@@ -104,9 +106,25 @@ class SpeedProfile:
     def speed_at(self, s_m: float | ArrayLike) -> float | np.ndarray:
         """Speed at a position [m/s]: exact for constant acceleration (``v^2`` is linear in ``s``); the end
         speeds outside the profile."""
+        if isinstance(s_m, float | int):
+            return self._speed_scalar(float(s_m))
         s = np.asarray(s_m, dtype=np.float64)
         out = np.sqrt(np.maximum(np.interp(s, self.s_m, self.v_mps * self.v_mps), 0.0))
         return float(out) if out.ndim == 0 else out
+
+    def _speed_scalar(self, s: float) -> float:
+        cache = self.__dict__.get("_lists")
+        if cache is None:
+            cache = (self.s_m.tolist(), (self.v_mps * self.v_mps).tolist(), self.a_mps2.tolist())
+            object.__setattr__(self, "_lists", cache)
+        xs, v2, _ = cache
+        if s <= xs[0]:
+            return math.sqrt(max(v2[0], 0.0))
+        if s >= xs[-1]:
+            return math.sqrt(max(v2[-1], 0.0))
+        i = bisect.bisect_right(xs, s) - 1
+        f = (s - xs[i]) / (xs[i + 1] - xs[i])
+        return math.sqrt(max(v2[i] + f * (v2[i + 1] - v2[i]), 0.0))
 
     @overload
     def accel_at(self, s_m: float) -> float: ...

@@ -95,7 +95,7 @@ class KinematicBackend:
         v_new = max(0.0, ctl.speed_mps)
         # positions along the route are horizontal (as in SUMO, whose vehicles move along the sloped lane): on a
         # grade the ego covers its speed along the slope and cos(grade) of it horizontally
-        cos_g = math.cos(float(spec.route.grade_rad(self._s_m)))
+        cos_g = math.cos(spec.route.grade_at(self._s_m))
         self._s_m += 0.5 * (self._v_mps + v_new) * dt * cos_g
         self._a_mps2 = (v_new - self._v_mps) / dt
         self._v_mps = v_new

@@ -155,8 +155,8 @@ class ObservationBuilder:
             accel_mps2=view.accel_mps2,
             lane_index=view.lane_index,
             n_lanes=n_lanes,
-            speed_limit_mps=float(route.speed_limit_mps(view.s_m)),
-            grade_rad=float(route.grade_rad(view.s_m)),
+            speed_limit_mps=route.speed_limit_at(view.s_m),
+            grade_rad=route.grade_at(view.s_m),
             route_length_m=route.length_m,
             lead=lead,
             spat=spat,
@@ -231,8 +231,8 @@ def _row(
         "jerk_mps3": (a - a_prev) / dt,
         "mode": mode,
         "v_ref_mps": v_ref,
-        "speed_limit_mps": float(route.speed_limit_mps(view.s_m)),
-        "grade_rad": float(route.grade_rad(view.s_m)),
+        "speed_limit_mps": route.speed_limit_at(view.s_m),
+        "grade_rad": route.grade_at(view.s_m),
         "lead_id": lead.id if lead else "",
         "gap_m": lead.gap_m if lead else nan,
         "lead_speed_mps": lead.speed_mps if lead else nan,
@@ -328,7 +328,7 @@ def run_case(
                 )
             if view.s_m >= route.length_m - END_TOLERANCE_M and view.speed_mps < 0.1:
                 break
-            grade = float(route.grade_rad(view.s_m))
+            grade = route.grade_at(view.s_m)
             obs = None
             override = False
             if controller is not None:

@@ -5,6 +5,8 @@ All functions accept scalars or numpy arrays (broadcast). Grades are in radians 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -56,6 +58,17 @@ def accel_limits_mps2(
     return a_min, a_max
 
 
+def accel_limits_scalar_mps2(vp: VehicleParams, speed_mps: float, grade_rad: float) -> tuple[float, float]:
+    """:func:`accel_limits_mps2` for one operating point, in plain floats (the control loop's fast path)."""
+    v = speed_mps
+    rolling = vp.mass_kg * GRAVITY_MPS2 * vp.rolling_coefficient * math.cos(grade_rad) if v > 0 else 0.0
+    load = rolling + 0.5 * vp.air_density_kg_m3 * vp.frontal_area_m2 * vp.drag_coefficient * v * v
+    load += vp.mass_kg * GRAVITY_MPS2 * math.sin(grade_rad)
+    p_avail = vp.transmission_efficiency * (vp.max_power_w - vp.accessory_power_w)
+    f_max = min(vp.max_tractive_force_n, p_avail / max(v, 1e-3))
+    return -vp.max_brake_decel_mps2, (f_max - load) / vp.effective_mass_kg
+
+
 def step(
     vp: VehicleParams, pos_m: float, speed_mps: float, accel_cmd_mps2: float, grade_rad: float, dt_s: float
 ) -> tuple[float, float, float]:
@@ -64,8 +77,8 @@ def step(
     Returns (position [m], speed [m/s], realised acceleration [m/s^2]). The speed never goes below zero: a
     deceleration that would stop the car within the period stops it exactly (no creeping backwards).
     """
-    a_min, a_max = accel_limits_mps2(vp, speed_mps, grade_rad)
-    a = float(np.clip(accel_cmd_mps2, float(a_min), float(a_max)))
+    a_min, a_max = accel_limits_scalar_mps2(vp, speed_mps, grade_rad)
+    a = min(max(float(accel_cmd_mps2), a_min), a_max)
     v_new = speed_mps + a * dt_s
     if v_new < 0.0:
         t_stop = speed_mps / -a if a < 0 else 0.0

@@ -104,10 +104,23 @@ def _cmd_eco_cruise(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from ecodrive.experiments.cases import get_case
     from ecodrive.scenario import load_scenario
+    from ecodrive.sim.backend import GlosaOptions
     from ecodrive.sim.runner import run_case
 
     sc = load_scenario(args.scenario)
     case = get_case(args.case)
+    glosa = None
+    if args.glosa_range is not None or args.glosa_min_speed is not None:
+        if case.glosa is None:
+            raise UsageError(
+                f"--glosa-range/--glosa-min-speed apply to the sumo-glosa case, not {case.name!r}"
+            )
+        glosa = GlosaOptions(
+            range_m=args.glosa_range if args.glosa_range is not None else case.glosa.range_m,
+            min_speed_mps=args.glosa_min_speed
+            if args.glosa_min_speed is not None
+            else case.glosa.min_speed_mps,
+        )
     result = run_case(
         sc,
         case,
@@ -115,6 +128,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         seed=args.seed,
         no_traffic=args.no_traffic,
         gui=args.gui,
+        glosa=glosa,
     )
     result.write(args.out)
     s = result.summary
@@ -169,6 +183,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_seed, default=None, help="traffic seed (default: the scenario's)")
     s.add_argument("--no-traffic", action="store_true", help="run the case without the scenario's traffic")
     s.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (SUMO backend)")
+    s.add_argument(
+        "--glosa-range", type=_positive_float, default=None, help="sumo-glosa: GLOSA range [m] (default 300)"
+    )
+    s.add_argument(
+        "--glosa-min-speed",
+        type=_positive_float,
+        default=None,
+        help="sumo-glosa: lowest speed GLOSA slows to [m/s] (default 5)",
+    )
     s.set_defaults(func=_cmd_simulate)
 
     c = sub.add_parser("cases", help="list the cases")

@@ -131,7 +131,10 @@ class ControllerSpec(_Model):
     ds_m: float = Field(default=2.0, gt=0, le=50, description="DP stage length [m].")
     dv_mps: float = Field(default=0.1, gt=0, le=2, description="DP speed resolution [m/s].")
     time_weight_g_per_s: float = Field(
-        default=0.8, ge=0, le=100, description="DP time weight [g/s] (see ecodrive.optimize)."
+        default=1.5,
+        ge=0,
+        le=100,
+        description="Time weight of the DP and the modes [g/s] (see ecodrive.optimize).",
     )
     comfort_accel_mps2: float = Field(default=1.5, gt=0, le=5, description="Comfort acceleration [m/s^2].")
     comfort_decel_mps2: float = Field(default=2.0, gt=0, le=8, description="Comfort deceleration [m/s^2].")

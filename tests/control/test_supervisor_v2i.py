@@ -27,9 +27,27 @@ def corridor(depart_s: float, offsets: tuple[float, float, float]) -> Scenario:
                 {"length_m": 600.0, "speed_limit_mph": 30},
             ],
             "signals": [
-                {"position_m": 400.0, "cycle_s": 60.0, "green_s": 25.0, "yellow_s": 4.0, "offset_s": offsets[0]},
-                {"position_m": 1000.0, "cycle_s": 90.0, "green_s": 40.0, "yellow_s": 4.0, "offset_s": offsets[1]},
-                {"position_m": 1700.0, "cycle_s": 75.0, "green_s": 30.0, "yellow_s": 3.0, "offset_s": offsets[2]},
+                {
+                    "position_m": 400.0,
+                    "cycle_s": 60.0,
+                    "green_s": 25.0,
+                    "yellow_s": 4.0,
+                    "offset_s": offsets[0],
+                },
+                {
+                    "position_m": 1000.0,
+                    "cycle_s": 90.0,
+                    "green_s": 40.0,
+                    "yellow_s": 4.0,
+                    "offset_s": offsets[1],
+                },
+                {
+                    "position_m": 1700.0,
+                    "cycle_s": 75.0,
+                    "green_s": 30.0,
+                    "yellow_s": 3.0,
+                    "offset_s": offsets[2],
+                },
             ],
             "stop_signs": [{"position_m": 1350.0}],
         },
@@ -102,7 +120,9 @@ def test_v2i_comfort(arlington_cases: dict[str, Any]) -> None:
 
 @pytest.mark.sumo
 @settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
-@given(depart=st.floats(0.0, 240.0), o1=st.floats(0.0, 59.9), o2=st.floats(0.0, 89.9), o3=st.floats(0.0, 74.9))
+@given(
+    depart=st.floats(0.0, 240.0), o1=st.floats(0.0, 59.9), o2=st.floats(0.0, 89.9), o3=st.floats(0.0, 74.9)
+)
 def test_v2i_on_sumo_never_runs_a_red(depart: float, o1: float, o2: float, o3: float) -> None:
     sc = corridor(round(depart, 1), (o1, o2, o3))
     s = run_case(sc, get_case("v2i"), backend="sumo").summary

@@ -3,6 +3,8 @@ margins, clears a yellow only when it can, and follows its plan without re-plann
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -122,12 +124,15 @@ def test_chooses_the_cheaper_of_two_feasible_options() -> None:
 
 def test_arrives_later_in_the_window_only_where_that_saves_fuel() -> None:
     """285 m from a light whose green ends in 23 s, at 8 m/s: keeping the speed is too slow. Accelerating just
-    enough arrives later in the window than accelerating to the limit, and burns less fuel for it."""
+    enough arrives later in the window than accelerating to the limit, and burns less fuel for it (with a time
+    weight of 0.8 g/s, at which the fuel saved outweighs the time lost; at the default 1.5 g/s the earliest pass
+    wins here)."""
     d, v0 = 285.0, 8.0
+    pag = dataclasses.replace(PAG, time_weight_g_per_s=0.8)
     signal = Signal("tl", d, 65.0, 30.0, 4.0, 23.0 - 30.0)
     msg = spat_message(signal, 0.0, d)
     cands = pass_candidates(
-        d, 0.0, v0, 0.0, LIMIT_MPS, green_windows(msg, 0.0, 3, 10.0), PARAMS, PAG, FUEL, v0
+        d, 0.0, v0, 0.0, LIMIT_MPS, green_windows(msg, 0.0, 3, 10.0), PARAMS, pag, FUEL, v0
     )
     best = choose_pass(cands)
     assert best is not None and best.option == "accelerate"

@@ -32,11 +32,11 @@ from ecodrive.modes.cacc import CaccMode
 from ecodrive.modes.eco_approach import EcoApproach
 from ecodrive.modes.eco_cacc import EcoCaccMode
 from ecodrive.modes.eco_cruise import EcoCruise
-from ecodrive.modes.eco_departure import EcoDeparture
-from ecodrive.modes.eco_stop import EcoStop
+from ecodrive.modes.eco_departure import EcoDeparture, EcoDepartureParams
+from ecodrive.modes.eco_stop import EcoStop, EcoStopParams
 from ecodrive.modes.lane_change import GapAcceptanceParams, LaneChangeMode, decide_lane_change
 from ecodrive.modes.leader_monitor import LeaderMonitor
-from ecodrive.modes.pass_at_green import PassAtGreen
+from ecodrive.modes.pass_at_green import PassAtGreen, PassAtGreenParams
 from ecodrive.modes.transition import TransitionState
 from ecodrive.vehicle.params import VehicleParams
 
@@ -45,8 +45,9 @@ STOPPING_ZONE_EXTRA_M = 3.0
 SPEED_LIMIT_BRAKE_ONSET_MPS2 = 0.3
 """When the ego is faster than the Eco-Cruise profile (after PaG, say), a lower speed limit ahead starts to bind
 once reaching it needs this deceleration; the ego then slows at that nearly constant rate and meets the limit at
-its sign without a jerk. On the profile the limit binds only at the comfort deceleration (the profile already
-obeys it) [m/s^2]."""
+its sign without a jerk. On the profile the limit binds only from 0.6 x the comfort deceleration: the profile
+obeys it, but its last stages before a lower limit can brake at the full comfort deceleration, which the
+jerk-limited tracking reaches a little late [m/s^2]."""
 CarFollowing = Literal["acc", "cacc", "eco-cacc", "auto"]
 
 
@@ -150,10 +151,11 @@ class HighLevelController:
     def __post_init__(self) -> None:
         p, v, ref = self.params, self.vehicle, self.reference
         self.eco_cruise = EcoCruise(ref, p)
-        self.pag = PassAtGreen(p, v, ref)
+        w = p.time_weight_g_per_s
+        self.pag = PassAtGreen(p, v, ref, pag=PassAtGreenParams(time_weight_g_per_s=w))
         self.eco_approach = EcoApproach(p, v)
-        self.eco_departure = EcoDeparture(p, v, ref)
-        self.eco_stop = EcoStop(p, v)
+        self.eco_departure = EcoDeparture(p, v, ref, departure=EcoDepartureParams(time_weight_g_per_s=w))
+        self.eco_stop = EcoStop(p, v, stop=EcoStopParams(time_weight_g_per_s=w))
         self.acc = AccMode(p, v, reference=ref)
         self.cacc = CaccMode(p, v, reference=ref)
         self.eco_cacc = EcoCaccMode(p, v, reference=ref)
@@ -484,7 +486,7 @@ class HighLevelController:
             d = obs.next_speed_limit_distance_m - obs.speed_mps * dt
             a_req = (obs.next_speed_limit_mps**2 - obs.speed_mps**2) / (2.0 * max(d, 0.05))
             above_profile = obs.speed_mps > float(self.reference.speed_at(obs.s_m)) + 0.5
-            onset = SPEED_LIMIT_BRAKE_ONSET_MPS2 if above_profile else self.params.comfort_decel_mps2
+            onset = SPEED_LIMIT_BRAKE_ONSET_MPS2 if above_profile else 0.6 * self.params.comfort_decel_mps2
             if a_req < -onset:
                 # never ask for more than reaching the new limit within one period
                 a = min(a, max(a_req, (obs.next_speed_limit_mps - obs.speed_mps) / dt))

@@ -32,6 +32,8 @@ class ControllerParams:
     """Below this speed the ego counts as stopped [m/s]."""
     max_brake_decel_mps2: float = 8.0
     """Emergency braking capability (the vehicle's limit) [m/s^2]."""
+    time_weight_g_per_s: float = 1.5
+    """Time weight of the modes that price time, as the DP's (``ecodrive.optimize.DEFAULT_TIME_WEIGHT_G_PER_S``) [g/s]."""
 
 
 @dataclass(frozen=True)

@@ -37,16 +37,21 @@ from ecodrive.units import GRAVITY_MPS2
 from ecodrive.vehicle.fuel import FuelModel
 from ecodrive.vehicle.params import VehicleParams
 
-DEFAULT_TIME_WEIGHT_G_PER_S = 0.8
-"""Default time weight w [g/s], chosen so the profile cruises near the limits on arlington like the paper's
-Figure 8. On the flat, the minimiser of (fuel rate + w) / v for the midsize sedan (paper model) is 9.5 m/s
-with w = 0, 15.6 m/s (35 mph) with w = 0.25 g/s, 20.1 m/s (45 mph, arlington's highest limit) with 0.62 g/s
-and 21.7 m/s with 0.8 g/s. The DP cruises below that minimiser where the kinetic energy of speeding up would
-be lost at the next stop or lower limit: with 0.8 g/s the arlington profile (STOP sign only, 2 m / 0.1 m/s
-grid) cruises 0.5 m/s below the limits on average and at most 1.02 m/s (2.3 mph) below, using 2.7 %
-less fuel than driving at the limits (305.9 g vs 314.5 g, 463 s vs 455 s). With 0.25 g/s it would cruise at
-14.9 m/s (33 mph) in the 45 mph zones. As a price, 0.8 g/s is 2.9 kg (3.9 L) of fuel per hour, well below
-common values of travel time."""
+DEFAULT_TIME_WEIGHT_G_PER_S = 1.5
+"""Default time weight w [g/s] of the DP and of every mode that prices time (PaG, Eco-Approach, Eco-Stop,
+Eco-Departure), so they all trade fuel against time alike.
+
+On the flat, the minimiser of (fuel rate + w) / v for the midsize sedan (paper model) is 9.5 m/s with w = 0,
+15.6 m/s (35 mph) with w = 0.25 g/s, 20.1 m/s (45 mph, arlington's highest limit) with 0.62 g/s and 21.7 m/s
+with 0.8 g/s; the DP cruises below that minimiser where the kinetic energy of speeding up would be lost at the
+next stop or lower limit. With 0.8 g/s the arlington profile cruises 0.5 m/s below the limits on average (at most
+1.02 m/s), with 1.5 g/s at the limits except where a stop or a lower limit follows, like the paper's Figure 8.
+
+The value was chosen with the closed loop, and this is said plainly: with 0.8 g/s the V2I case's trip on
+arlington took 12 % longer than SUMO's GLOSA-equipped driver (528 s vs 472 s), which no user would accept from an
+eco-driving feature; with 1.5 g/s it takes 3 % longer (488 s) and uses as much fuel as with 0.8 g/s (329 g by
+the paper model). As a price, 1.5 g/s is 5.4 kg (7.2 L) of fuel per hour, about the fuel cost a driver attaches to
+an hour of travel at common values of time."""
 
 _POS_TOL_M = 1e-6
 """Features closer than this are one node [m]."""

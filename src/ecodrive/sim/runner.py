@@ -25,7 +25,7 @@ from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario
-from ecodrive.sim.backend import Backend, EgoControl, EgoView, OtherVehicle, RunSpec
+from ecodrive.sim.backend import Backend, EgoControl, EgoView, GlosaOptions, OtherVehicle, RunSpec
 from ecodrive.v2x import SpatFaults, V2VChannel, V2VChannelParams, V2VMessage, lead_from_view, spat_from_views
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
@@ -66,6 +66,7 @@ def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s:
         jerk_limit_mps3=c.jerk_limit_mps3,
         stop_sign_wait_s=scenario.ego.stop_sign_wait_s,
         max_brake_decel_mps2=vehicle.max_brake_decel_mps2,
+        time_weight_g_per_s=c.time_weight_g_per_s,
     )
 
 
@@ -260,8 +261,15 @@ def run_case(
     fuel_model: str = DEFAULT_FUEL_MODEL,
     v2v_channel: V2VChannelParams | None = None,
     spat_faults: SpatFaults | None = None,
+    glosa: GlosaOptions | None = None,
 ) -> RunResult:
-    """Run one case on one scenario and return its trace and summary."""
+    """Run one case on one scenario and return its trace and summary.
+
+    ``glosa`` overrides the GLOSA options of a case that uses SUMO's GLOSA device; ``v2v_channel`` and
+    ``spat_faults`` set the V2X channel's latency, loss and SPaT faults (default: 100 ms latency, no loss).
+    """
+    if glosa is not None and case.glosa is None:
+        raise UsageError(f"case {case.name!r} does not use SUMO's GLOSA device")
     route = Route.from_scenario(scenario)
     vehicle = vehicle_from_spec(scenario.vehicle.preset, dict(scenario.vehicle.model_extra or {}))
     with_traffic = case.with_traffic and scenario.traffic is not None and not no_traffic
@@ -282,7 +290,7 @@ def run_case(
         with_traffic=with_traffic,
         ego_driver=case.driver,
         ego_car_follow_model=case.sumo_car_follow_model,
-        glosa=case.glosa,
+        glosa=glosa or case.glosa,
         gui=gui,
         work_dir=work_dir,
         max_time_s=scenario.ego.depart_s + MAX_WAIT_FOR_ENTRY_S + MAX_TRIP_S,
@@ -370,4 +378,7 @@ def run_case(
     summary["fuel_model"] = fuel.name
     log = list(controller.log) if controller is not None else []
     summary["mode_changes"] = len(log)
+    if spec.glosa is not None:
+        summary["glosa_range_m"] = spec.glosa.range_m
+        summary["glosa_min_speed_mps"] = spec.glosa.min_speed_mps
     return RunResult(summary=summary, trace=trace, mode_log=log, departures=departures)

@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/ecodrive eco-cruise arlington --out $(OUT)/eco-cruise
+	$(BIN)/ecodrive reproduce arlington --out $(OUT)
 
 test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

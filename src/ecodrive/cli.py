@@ -42,6 +42,16 @@ def _seed(text: str) -> int:
     return value
 
 
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1 <= value <= 256:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in 1..256")
+    return value
+
+
 def _out_dir(text: str) -> Path:
     path = Path(text)
     if path.exists() and not path.is_dir():
@@ -141,6 +151,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from ecodrive.experiments.reproduce import reproduce
+    from ecodrive.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    reproduce(sc, args.out, seed=args.seed, workers=args.workers, no_traffic_backend=args.no_traffic_backend)
+    print(f"wrote {args.out}/table1.csv, table1.md, summary.json, the figures and report.html")
+    return 0
+
+
 def _cmd_cases(args: argparse.Namespace) -> int:
     from ecodrive.experiments.cases import CASES
 
@@ -193,6 +213,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="sumo-glosa: lowest speed GLOSA slows to [m/s] (default 5)",
     )
     s.set_defaults(func=_cmd_simulate)
+
+    r = sub.add_parser(
+        "reproduce", help="run the paper's five cases and the comparisons; Table 1, figures, report"
+    )
+    r.add_argument("scenario", nargs="?", default="arlington", help="built-in scenario name or TOML path")
+    r.add_argument("--out", type=_out_dir, required=True, help="output folder")
+    r.add_argument("--seed", type=_seed, default=None, help="traffic seed (default: the scenario's)")
+    r.add_argument("--workers", type=_workers, default=2, help="parallel runs (default 2)")
+    r.add_argument(
+        "--no-traffic-backend",
+        choices=["sumo", "kinematic"],
+        default="sumo",
+        help="backend of the cases without traffic (default sumo, for the HBEFA4 cross-check)",
+    )
+    r.set_defaults(func=_cmd_reproduce)
 
     c = sub.add_parser("cases", help="list the cases")
     c.set_defaults(func=_cmd_cases)

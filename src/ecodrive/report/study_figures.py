@@ -305,7 +305,7 @@ def v2i_comparison_figure(
                 continue
             state = sig.state_at(t_cross)
             wait_s = stopped_time_before_s(df, sig.position_m)
-            text = f"{state} {t_cross:.0f} s" + (f"\nwait {wait_s:.0f} s" if wait_s >= 0.95 else "")
+            text = f"{state} {t_cross:.0f} s" + (f"\nwait {_seconds(wait_s)}" if wait_s > 0.0 else "")
             ax_v.text(
                 sig.position_m,
                 0.905 - 0.105 * k,
@@ -334,7 +334,7 @@ def v2i_comparison_figure(
             if t_cross is None:
                 continue
             wait_s = stopped_time_before_s(df, st.position_m)
-            text = f"{t_cross:.0f} s\n" + (f"stop {wait_s:.0f} s" if wait_s > 0.0 else "no stop")
+            text = f"{t_cross:.0f} s\n" + (f"stop {_seconds(wait_s)}" if wait_s > 0.0 else "no stop")
             ax_v.text(
                 st.position_m,
                 0.905 - 0.105 * k,
@@ -369,6 +369,11 @@ def v2i_comparison_figure(
     ax_f.grid(True, color="0.9", lw=0.6)
     fig.suptitle(title or f"Figure 11: ego speed without traffic, Eco-Cruise only vs V2I ({route.name})")
     return fig
+
+
+def _seconds(duration_s: float) -> str:
+    """A short duration for a label: one decimal below 10 s (a brief full stop still shows), whole seconds above."""
+    return f"{duration_s:.1f} s" if duration_s < 9.95 else f"{duration_s:.0f} s"
 
 
 def _id_label(ax: Axes, x: float, text: str, colour: str, transform: object) -> None:

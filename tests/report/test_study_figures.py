@@ -3,6 +3,7 @@ PNGs written atomically, nothing left in pyplot, and what they show agrees with 
 
 from __future__ import annotations
 
+import itertools
 import struct
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,12 @@ def _assert_sensible_png(path: Path, open_before: list[int]) -> None:
     assert [p.name for p in path.parent.iterdir() if p.name.endswith(".tmp")] == []
 
 
+def _stopped_before_s(df: pd.DataFrame, position_m: float) -> float:
+    """Time spent below 0.1 m/s within 30 m before a line (the figure's wait) [s]."""
+    near = df[(df["s_m"] >= position_m - 30.0) & (df["s_m"] <= position_m) & (df["v_mps"] < 0.1)]
+    return len(near) * float(np.median(np.diff(df["t_s"])))
+
+
 def _crossing_by_interp(df: pd.DataFrame, position_m: float) -> float:
     s = df["s_m"].to_numpy(float)
     i = int(np.argmax(s >= position_m))
@@ -97,20 +104,22 @@ def test_v2i_comparison_shows_both_runs_with_their_fuel(route: Route, kinematic_
     # every signal and the STOP sign is drawn where the route has it
     xs = {round(float(line.get_xdata()[0]), 6) for line in fig.axes[1].lines if len(line.get_xdata()) == 2}
     assert xs == {sig.position_m for sig in route.signals} | {st.position_m for st in route.stop_signs}
-    # one box per signal and run: the state the route's signal had when that run crossed its line
+    # one box per signal and run: the state the route's signal had when that run crossed its line, and the
+    # time the run stood still just before it
     texts = [t.get_text() for t in ax_v.texts]
     for sig in route.signals:
         for df in (df1, df2):
             t_cross = _crossing_by_interp(df, sig.position_m)
-            assert any(txt.startswith(f"{sig.state_at(t_cross)} {t_cross:.0f} s") for txt in texts), (
-                sig.id,
-                t_cross,
-            )
+            box = [txt for txt in texts if txt.startswith(f"{sig.state_at(t_cross)} {t_cross:.0f} s")]
+            assert len(box) == 1, (sig.id, t_cross, texts)
+            assert ("wait" in box[0]) == (_stopped_before_s(df, sig.position_m) > 0.0), box
     n_red_boxes = sum(txt.startswith("R ") for txt in texts)
     assert n_red_boxes == s1["red_light_violations"] + s2["red_light_violations"]
-    # case 1 stops at every signal, so a wait is shown at each of the five; the STOP sign shows a full stop
-    assert sum("wait" in txt for txt in texts) >= len(route.signals)
-    assert sum("stop " in txt and "no stop" not in txt for txt in texts) == 2
+    for st in route.stop_signs:
+        for df in (df1, df2):
+            box = [txt for txt in texts if txt.startswith(f"{_crossing_by_interp(df, st.position_m):.0f} s")]
+            assert len(box) == 1 and (("no stop" in box[0]) == (_stopped_before_s(df, st.position_m) == 0.0))
+    assert sum("no stop" in txt for txt in texts) <= s1["stop_sign_violations"] + s2["stop_sign_violations"]
 
 
 def test_v2i_comparison_rejects_bad_input_and_writes_nothing(
@@ -131,7 +140,7 @@ def test_signal_phases_tile_the_window_with_the_signal_states(route: Route) -> N
     for sig in route.signals:
         phases = sf.signal_phases(sig, 100.0, 700.0)
         assert phases[0][0] == 100.0 and phases[-1][1] == 700.0
-        for (_, end, _), (start, _, _) in zip(phases[:-1], phases[1:], strict=True):
+        for (_, end, _), (start, _, _) in itertools.pairwise(phases):
             assert start == pytest.approx(end)  # contiguous, no gap, no overlap
         for a, b, state in phases:
             assert b > a and sig.state_at(0.5 * (a + b)) == state
@@ -205,7 +214,8 @@ def _mode_bar_seconds(fig: Any) -> dict[str, float]:
     """Total width of the bars in each row of the mode panel, by row label (without its "(... s)" suffix)."""
     ax_m = fig.axes[2]
     labels = {
-        round(y): lab.get_text().split(" (")[0] for y, lab in zip(ax_m.get_yticks(), ax_m.get_yticklabels())
+        round(y): lab.get_text().split(" (")[0]
+        for y, lab in zip(ax_m.get_yticks(), ax_m.get_yticklabels(), strict=True)
     }
     out: dict[str, float] = {}
     for coll in ax_m.collections:
@@ -256,8 +266,9 @@ def test_car_following_rejects_a_trace_without_the_needed_columns(
     tmp_path: Path, kinematic_runs: dict
 ) -> None:
     df = kinematic_runs["v2i"][0].drop(columns=["gap_m", "mode"])
-    with pytest.raises(ValueError, match="gap_m, mode"):
+    with pytest.raises(ValueError, match="lacks column") as err:
         sf.plot_car_following(df, tmp_path / "x.png", "bad")
+    assert "gap_m" in str(err.value) and "mode" in str(err.value)
     assert list(tmp_path.iterdir()) == []
 
 

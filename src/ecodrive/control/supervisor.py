@@ -57,6 +57,8 @@ gap once that deceleration exceeds this: a kinematic guard for approaching a que
 answer late (they would then need the safety layer) [m/s^2]."""
 CLOSING_STANDSTILL_GAP_M = 4.0
 """Gap the kinematic guard aims to keep when it matches the lead's speed [m]."""
+CF_LABEL_MARGIN_MPS2 = 0.3
+"""Car following is the active mode when its acceleration is within this of the road mode's (or below) [m/s^2]."""
 CREEP_MAX_SPEED_MPS = 2.0
 """Top speed of the creep up to a STOP line after stopping short of it behind a queue [m/s]."""
 CREEP_ACCEL_MPS2 = 0.8
@@ -459,9 +461,6 @@ class HighLevelController:
         else:
             a_road, mode, reason, v_ref, cross = self._v2i(obs)
         dt = self.params.control_period_s
-        if not emergency:
-            j = self.params.jerk_limit_mps3 * dt
-            a_road = min(max(a_road, self._a_prev - j), self._a_prev + j)
         a = a_road
         if self.config.car_following is not None and obs.lead is not None:
             self.monitor.update(obs, reference_speed_mps=v_ref if v_ref == v_ref else None)
@@ -474,12 +473,22 @@ class HighLevelController:
             elif mode in ("eco-cruise", "speed-up", "speed-down"):
                 mode, reason = "lane-change", why
         cf = self._car_following(obs)
-        if cf is not None and cf[0] < a:
-            a, mode, reason = cf
+        if cf is not None and cf[0] < a + CF_LABEL_MARGIN_MPS2:
+            # car following owns the mode while it binds or nearly binds (no label chattering between
+            # two almost equal commands); the command is the lower of the two
+            a, mode, reason = min(a, cf[0]), cf[1], cf[2]
         if cf is not None and obs.lead is not None:
             a_kin = closing_brake_mps2(obs.speed_mps, obs.lead.speed_mps, obs.lead.gap_m)
             if a_kin < -CLOSING_BRAKE_ONSET_MPS2 and a_kin < a:
                 a, mode, reason = a_kin, cf[1], f"braking behind slower lead {obs.lead.id}"
+        if not emergency:
+            # comfort: acceleration rises at most at the jerk limit; it falls faster (2.5x) when a mode brakes,
+            # and at once when a mode asks for more than the comfort deceleration
+            j = self.params.jerk_limit_mps3 * dt
+            if a > self._a_prev + j:
+                a = self._a_prev + j
+            elif a < self._a_prev - 2.5 * j and a > -self.params.comfort_decel_mps2:
+                a = self._a_prev - 2.5 * j
         # hard constraints from the map: never above the speed limit, here or where it drops ahead
         a = min(a, (obs.speed_limit_mps - obs.speed_mps) / dt)
         if obs.next_speed_limit_mps is not None and obs.next_speed_limit_mps < obs.speed_mps:

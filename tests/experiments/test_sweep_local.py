@@ -104,7 +104,9 @@ def test_stats_per_case_and_shift_with_the_paired_reduction(base_sweep: Path) ->
         at = stats[stats["offset_shift_s"] == shift]
         fuel = at[(at["case"] == "v2i") & (at["quantity"] == "fuel_g")].iloc[0]
         v2i = runs[(runs["case"] == "v2i") & (runs["offset_shift_s"] == shift)].set_index("seed")["fuel_g"]
-        c1 = runs[(runs["case"] == "eco-cruise") & (runs["offset_shift_s"] == shift)].set_index("seed")["fuel_g"]
+        c1 = runs[(runs["case"] == "eco-cruise") & (runs["offset_shift_s"] == shift)].set_index("seed")[
+            "fuel_g"
+        ]
         assert fuel["n"] == 3 and fuel["mean"] == pytest.approx(v2i.mean())
         red = at[(at["case"] == "v2i") & (at["reference"] == "eco-cruise")]
         red = red[red["quantity"] == "fuel_reduction_pct"].iloc[0]
@@ -118,13 +120,13 @@ def test_resume_redoes_only_the_missing_runs(
     out = tmp_path / "out"
     shutil.copytree(base_sweep, out)
     lines = (out / RUNS_CSV).read_text(encoding="utf-8").splitlines(keepends=True)
-    half = lines[6][: len(lines[6]) // 2]
-    (out / RUNS_CSV).write_text("".join(lines[:6]) + half, encoding="utf-8")  # header, 5 rows, half a row
+    half = lines[10][: len(lines[10]) // 2]
+    (out / RUNS_CSV).write_text("".join(lines[:10]) + half, encoding="utf-8")  # header, 9 rows, half a row
     (out / "stats.csv").unlink()
 
     rc, text = _sweep(out, capsys)
     assert rc == 0
-    assert "12 runs, 5 already done, 7 ok, 0 failed" in text
+    assert "12 runs, 9 already done, 3 ok, 0 failed" in text
     pd.testing.assert_frame_equal(_results(out / RUNS_CSV), _results(base_sweep / RUNS_CSV))
     stats_cols = ["case", "reference", "offset_shift_s", "quantity", "n", "mean"]
     pd.testing.assert_frame_equal(
@@ -156,13 +158,37 @@ def test_a_folder_of_another_backend_is_not_resumed(base_sweep: Path, tmp_path: 
     ],
 )
 def test_bad_arguments_are_refused(flag: str, value: str) -> None:
-    argv = ["arlington", "--cases", "v2i", "--seeds", "2", "--out", "x", "--backend", "kinematic", flag, value]
+    argv = [
+        "arlington",
+        "--cases",
+        "v2i",
+        "--seeds",
+        "2",
+        "--out",
+        "x",
+        "--backend",
+        "kinematic",
+        flag,
+        value,
+    ]
     with pytest.raises(argparse.ArgumentError):
         _parse(argv)
 
 
 def test_traffic_cases_are_refused_on_the_kinematic_backend(tmp_path: Path) -> None:
-    args = _parse(["arlington", "--cases", "acc", "--seeds", "2", "--out", str(tmp_path / "o"), "--backend", "kinematic"])
+    args = _parse(
+        [
+            "arlington",
+            "--cases",
+            "acc",
+            "--seeds",
+            "2",
+            "--out",
+            str(tmp_path / "o"),
+            "--backend",
+            "kinematic",
+        ]
+    )
     with pytest.raises(UsageError, match="kinematic backend does not simulate"):
         args.func(args)
     assert not (tmp_path / "o" / RUNS_CSV).exists()

@@ -244,3 +244,23 @@ def test_pipe_table_parsing_handles_escapes_ragged_rows_and_no_separator() -> No
     assert t.rows == [["x | y", "2", ""], ["only", "", ""], ["1", "2", "3"]]
     headerless = parse_pipe_table(["| 1 | 2 |", "| 3 | 4 |"])
     assert headerless.header == [] and headerless.rows == [["1", "2"], ["3", "4"]]
+
+
+def test_every_run_gets_its_own_row_label(tmp_path: Path, summaries: list[dict[str, Any]]) -> None:
+    runs = []
+    for extra in ({"glosa_range_m": 100.0}, {"glosa_range_m": 300.0}, {}, {}, {"label": "my run"}):
+        s = copy.deepcopy(summaries[1])
+        s.update(case="sumo-glosa", case_number=None, **extra)
+        runs.append(s)
+    human = copy.deepcopy(summaries[0])
+    human.update(case="human", case_number=0)
+    page = _parse(write_report(tmp_path, "", [*runs, human], {}, []))
+    fuel_table = next(t for t in page.tables if t[0][:2] == ["case", "backend"])
+    assert [row[0] for row in fuel_table[1:]] == [
+        "sumo-glosa (GLOSA 100 m)",
+        "sumo-glosa (GLOSA 300 m)",
+        "sumo-glosa",
+        "sumo-glosa #2",
+        "my run",
+        "human",
+    ]

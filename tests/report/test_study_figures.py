@@ -15,6 +15,7 @@ from matplotlib.collections import LineCollection
 
 from ecodrive.experiments.cases import get_case
 from ecodrive.report import study_figures as sf
+from ecodrive.report.metrics import red_light_violations
 from ecodrive.route import Route
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.runner import run_case
@@ -120,6 +121,20 @@ def test_v2i_comparison_shows_both_runs_with_their_fuel(route: Route, kinematic_
             box = [txt for txt in texts if txt.startswith(f"{_crossing_by_interp(df, st.position_m):.0f} s")]
             assert len(box) == 1 and (("no stop" in box[0]) == (_stopped_before_s(df, st.position_m) == 0.0))
     assert sum("no stop" in txt for txt in texts) <= s1["stop_sign_violations"] + s2["stop_sign_violations"]
+
+
+def test_v2i_comparison_boxes_show_red_when_a_run_crosses_on_red(route: Route, kinematic_runs: dict) -> None:
+    # the same trajectories, shifted in time so that some crossings fall in red
+    df1, df2 = (kinematic_runs[n][0].assign(t_s=lambda d: d["t_s"] + 37.0) for n in ("eco-cruise", "v2i"))
+    texts = [t.get_text() for t in sf.v2i_comparison_figure(route, df1, df2).axes[0].texts]
+    expected = {
+        (v["signal_id"], f"{v['t_s']:.0f}")
+        for df in (df1, df2)
+        for v in red_light_violations(route, df["t_s"].to_numpy(), df["s_m"].to_numpy())
+    }
+    assert expected  # the shift does put crossings in red
+    red_boxes = {txt.split("\n")[0].split()[1] for txt in texts if txt.startswith("R ")}
+    assert red_boxes == {t for _, t in expected}
 
 
 def test_v2i_comparison_rejects_bad_input_and_writes_nothing(

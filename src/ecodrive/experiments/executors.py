@@ -126,11 +126,13 @@ def run_dask(
     address: str,
     on_outcome: Callable[[T, R | None, str | None], None],
     key_of: Callable[[T], str] | None = None,
+    connect_timeout_s: float = DASK_CONNECT_TIMEOUT_S,
 ) -> int:
     """Run ``fn(task)`` for every task on the Dask cluster whose scheduler listens at ``address``.
 
     ``on_outcome`` as in :func:`run_local`; a task that raises on the cluster (e.g. ``KilledWorker``) is
-    reported with its message. ``key_of(task)`` names the task in Dask's dashboard. Returns the number of
+    reported with its message. ``key_of(task)`` names the task in Dask's dashboard; ``connect_timeout_s`` is how long
+    to wait for the scheduler [s]. Returns the number of
     workers the cluster had when the sweep started. Raises ``SimulationError`` if the scheduler cannot be reached.
     """
     try:
@@ -138,7 +140,7 @@ def run_dask(
     except ImportError as exc:  # pragma: no cover - dask[distributed] is a dependency
         raise SimulationError(f"--scheduler needs dask[distributed] ({exc})") from None
     try:
-        client = Client(address, timeout=DASK_CONNECT_TIMEOUT_S, set_as_default=False)
+        client = Client(address, timeout=connect_timeout_s, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise SimulationError(f"cannot connect to the Dask scheduler at {address!r}: {exc}") from None
     futures: dict[Any, T] = {}
@@ -151,7 +153,7 @@ def run_dask(
             name = key_of(task) if key_of is not None else f"run-{i}"
             fut = client.submit(fn, task, pure=False, key=f"ecodrive-{name}-{batch}")
             futures[fut] = task
-        for fut in as_completed(list(futures)):
+        for fut in as_completed(list(futures), loop=client.loop):
             task = futures.pop(fut)
             try:
                 result = fut.result()

@@ -197,6 +197,16 @@ def read_runs(runs_csv: str | Path) -> pd.DataFrame:
     return df.drop_duplicates(subset=list(KEY_COLUMNS), keep="last").reset_index(drop=True)
 
 
+def ordered_cases(names: Iterable[str]) -> list[str]:
+    """Case names without duplicates in the registry's order (human baseline, the paper's cases 1-5, the rest),
+    unknown names last, alphabetically: tables and figures do not depend on the order runs finished in."""
+    from ecodrive.experiments.cases import CASES
+
+    registry = {name: i for i, name in enumerate(CASES)}
+    unique = {str(n) for n in names}
+    return sorted(unique, key=lambda n: (registry.get(n, len(registry)), n))
+
+
 def _level_key(levels: Iterable[object]) -> tuple[float | None, ...]:
     """Level values as a hashable key (NaN, a level not swept, becomes ``None``)."""
     return tuple(None if pd.isna(v) else float(v) for v in levels)  # type: ignore[arg-type]
@@ -233,7 +243,7 @@ def paired_reductions(
     ok = runs[runs["status"] == "ok"] if "status" in runs.columns else runs
     if ok.empty:
         return pd.DataFrame(columns=cols)
-    cases = list(dict.fromkeys(ok["case"]))
+    cases = ordered_cases(ok["case"])
     pairs = _pairs(cases, reference, list(extra_pairs))
     rows: list[dict[str, object]] = []
     group_cols = list(LEVEL_COLUMNS)
@@ -308,7 +318,7 @@ def compute_stats(
     if runs.empty:
         return pd.DataFrame(columns=list(STATS_COLUMNS))
     group_cols = list(LEVEL_COLUMNS)
-    case_order = {c: i for i, c in enumerate(dict.fromkeys(runs["case"]))}
+    case_order = {c: i for i, c in enumerate(ordered_cases(runs["case"]))}
     rows: list[dict[str, object]] = []
     failed_by_group: dict[tuple[object, ...], int] = {}
     for (case, *levels), grp in runs.groupby(["case", *group_cols], dropna=False, sort=False):

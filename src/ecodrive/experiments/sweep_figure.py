@@ -21,6 +21,7 @@ from ecodrive.atomic import atomic_open
 from ecodrive.experiments.stats import (
     DEFAULT_REFERENCE,
     EXTRA_PAIRS,
+    ordered_cases,
     paired_reductions,
     read_runs,
     swept_levels,
@@ -80,7 +81,7 @@ def plot_distributions(
     levels = swept_levels(ok) if not ok.empty else []
     fuel_groups: list[tuple[str, np.ndarray]] = []
     if not ok.empty:
-        case_order = list(dict.fromkeys(ok["case"]))
+        case_order = ordered_cases(ok["case"])
         for case in case_order:
             sub = ok[ok["case"] == case]
             if levels:

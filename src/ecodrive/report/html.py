@@ -242,10 +242,28 @@ def _present(x: Any) -> bool:
 
 
 def case_label(summary: Mapping[str, Any]) -> str:
-    """``"3: acc"`` for a paper case with its number, else the case name."""
+    """The run's ``label`` if it has one; else ``"3: acc"`` for a numbered paper case, else the case name
+    (with the GLOSA range for SUMO's GLOSA runs)."""
+    if summary.get("label"):
+        return str(summary["label"])
     name = str(summary.get("case", "?"))
     number = summary.get("case_number")
-    return f"{number}: {name}" if number not in (None, "") else name
+    if isinstance(number, int) and not isinstance(number, bool) and number > 0:
+        name = f"{number}: {name}"
+    if _present(summary.get("glosa_range_m")):
+        name += f" (GLOSA {float(summary['glosa_range_m']):g} m)"
+    return name
+
+
+def case_labels(summaries: Sequence[Mapping[str, Any]]) -> list[str]:
+    """:func:`case_label` of each run, made unique (``" #2"``, ``" #3"`` for repeats) so every row is told apart."""
+    seen: dict[str, int] = {}
+    out = []
+    for s in summaries:
+        label = case_label(s)
+        seen[label] = seen.get(label, 0) + 1
+        out.append(label if seen[label] == 1 else f"{label} #{seen[label]}")
+    return out
 
 
 def _cell(summary: Mapping[str, Any], m: Metric) -> str:
@@ -260,15 +278,17 @@ def _cell(summary: Mapping[str, Any], m: Metric) -> str:
     return f'<td class="num{" bad" if bad else ""}">{html.escape(text)}</td>'
 
 
-def _metric_table(summaries: Sequence[Mapping[str, Any]], metrics: Sequence[Metric], fuel_label: str) -> str:
+def _metric_table(
+    summaries: Sequence[Mapping[str, Any]], labels: Sequence[str], metrics: Sequence[Metric], fuel_label: str
+) -> str:
     head = ["<th>case</th>", "<th>backend</th>"]
     for m in metrics:
         label = fuel_label if m.key == "fuel_g" else m.label
         head.append(f'<th class="num">{html.escape(label)}</th>')
     rows = []
-    for s in summaries:
+    for s, case in zip(summaries, labels, strict=True):
         cells = [
-            f"<td>{html.escape(case_label(s))}</td>",
+            f"<td>{html.escape(case)}</td>",
             f"<td>{html.escape(str(s.get('backend', '')))}</td>",
         ]
         cells += [_cell(s, m) for m in metrics]
@@ -282,7 +302,7 @@ def _metric_table(summaries: Sequence[Mapping[str, Any]], metrics: Sequence[Metr
     )
 
 
-def _mode_table(summaries: Sequence[Mapping[str, Any]]) -> str:
+def _mode_table(summaries: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> str:
     modes: list[str] = []
     for s in summaries:
         for m in s.get("mode_time_s") or {}:
@@ -290,7 +310,7 @@ def _mode_table(summaries: Sequence[Mapping[str, Any]]) -> str:
                 modes.append(m)
     if not modes:
         return ""
-    head = "<th>mode</th>" + "".join(f'<th class="num">{html.escape(case_label(s))}</th>' for s in summaries)
+    head = "<th>mode</th>" + "".join(f'<th class="num">{html.escape(case)}</th>' for case in labels)
     rows = []
     for m in modes:
         cells = [f"<td>{html.escape(m)}</td>"]
@@ -310,10 +330,10 @@ def _mode_table(summaries: Sequence[Mapping[str, Any]]) -> str:
     )
 
 
-def _events(summaries: Sequence[Mapping[str, Any]]) -> str:
+def _events(summaries: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> str:
     items = []
-    for s in summaries:
-        label = html.escape(case_label(s))
+    for s, case in zip(summaries, labels, strict=True):
+        label = html.escape(case)
         for e in s.get("red_light_violation_events") or []:
             items.append(
                 f"<li>{label}: red light {html.escape(str(e.get('signal_id', '?')))} crossed at "
@@ -345,15 +365,16 @@ def summaries_html(summaries: Sequence[Mapping[str, Any]]) -> str:
         return "<p>No runs.</p>"
     fuel_models = sorted({str(s["fuel_model"]) for s in summaries if s.get("fuel_model")})
     fuel_label = f"fuel, {' / '.join(fuel_models)} model [g]" if fuel_models else "fuel [g]"
+    labels = case_labels(summaries)
     return "\n".join(
         part
         for part in (
             "<h3>Fuel and time</h3>",
-            _metric_table(summaries, FUEL_TIME_METRICS, fuel_label),
+            _metric_table(summaries, labels, FUEL_TIME_METRICS, fuel_label),
             "<h3>Safety and comfort</h3>",
-            _metric_table(summaries, SAFETY_COMFORT_METRICS, fuel_label),
-            _mode_table(summaries),
-            _events(summaries),
+            _metric_table(summaries, labels, SAFETY_COMFORT_METRICS, fuel_label),
+            _mode_table(summaries, labels),
+            _events(summaries, labels),
         )
         if part
     )
@@ -417,7 +438,7 @@ def render_report(
     out = Path(out_dir)
     table_part = markdown_table_html(table_md) if table_md.strip() else "<p>No results table.</p>"
     notes_part = (
-        '<ul class="notes">' + "".join(f"<li>{html.escape(str(n))}</li>" for n in notes) + "</ul>"
+        '<ul class="notes">' + "".join(f"<li>{_inline(str(n))}</li>" for n in notes) + "</ul>"
         if notes
         else "<p>No notes.</p>"
     )
@@ -459,9 +480,10 @@ def write_report(
     """Write ``out_dir/report.html`` atomically and return its path.
 
     ``table_md``: the results table as a markdown pipe table (other lines become paragraphs). ``summaries``: the
-    runs' summary dicts (:func:`ecodrive.report.metrics.summarise`, plus ``case_number`` and ``fuel_model`` when
-    known). ``figures``: image file name (relative to ``out_dir``) -> caption, in display order. ``notes``: plain
-    text lines. All text is escaped.
+    runs' summary dicts (:func:`ecodrive.report.metrics.summarise`, plus ``case_number``, ``fuel_model`` and an
+    optional row ``label`` when known). ``figures``: image file name (relative to ``out_dir``) -> caption, in
+    display order (see :func:`figure_items`). ``notes``: text lines. All text is escaped; in the table and the
+    notes, ``**bold**`` and ```code``` are then rendered.
     """
     out = Path(out_dir)
     page = render_report(out, table_md, summaries, figures, notes, title=title)

@@ -527,10 +527,11 @@ def run_sweep(
                 with contextlib.suppress(KeyError, ValueError):
                     done.add(RunKey.from_row(row))
         todo = [t for t in tasks if t.key not in done]
+        n_local = min(n_workers, max(len(todo), 1))
         where = (
             f"Dask cluster at {scheduler}"
             if scheduler
-            else f"{min(n_workers, max(len(todo), 1))} local processes"
+            else f"{n_local} local process{'' if n_local == 1 else 'es'}"
         )
         with _progress(progress, len(todo), f"sweep {spec.scenario.name} ({spec.backend})") as bar:
             job = bar.add_task(

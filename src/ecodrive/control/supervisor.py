@@ -15,21 +15,29 @@ Every mode that applies computes its recommendation each step (they run simultan
 - **Lane Change** when the lead is erratic or too slow and a change is safe (gap acceptance).
 - the **safety layer** beneath everything: emergency braking up to the vehicle's limit overrides any mode.
 
+**SPaT it cannot trust.** :class:`SignalTrust` decides each step whether the next signal's SPaT may be used:
+not when it is missing or older than ``max_spat_age_s``, nor (for the rest of the approach) once it contradicts
+its own program or what the camera sees (``Observation.perceived_signal``). Then the controller uses only plans
+that can stop (:meth:`HighLevelController._signal_fallback`): before the camera sees the light it stays able to
+stop at the line; a red, or a yellow it can stop for, is an Eco-Approach stop; a green is passed; it departs when
+the camera sees green. Whatever SPaT says, the ego never crosses a line the camera sees red.
+
 Every mode change is logged with its reason; the active mode is the trace's ``mode`` column.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
-from ecodrive.control.observation import Command, Observation
+from ecodrive.control.observation import Command, Observation, SignalState, SpatMessage
 from ecodrive.control.safety import SafetyLayer
-from ecodrive.control.stopping import STOPPED_SPEED_MPS, stop_accel_mps2
+from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M, STOPPED_SPEED_MPS, stop_accel_mps2
 from ecodrive.modes.acc import AccMode
 from ecodrive.modes.base import ControllerParams, SpeedReference
 from ecodrive.modes.cacc import CaccMode
-from ecodrive.modes.eco_approach import EcoApproach
+from ecodrive.modes.eco_approach import EcoApproach, line_guard_accel_mps2, standstill_accel_mps2
 from ecodrive.modes.eco_cacc import EcoCaccMode
 from ecodrive.modes.eco_cruise import EcoCruise
 from ecodrive.modes.eco_departure import EcoDeparture, EcoDepartureParams
@@ -51,7 +59,7 @@ jerk-limited tracking reaches a little late [m/s^2]."""
 CarFollowing = Literal["acc", "cacc", "eco-cacc", "auto"]
 
 
-CLOSING_BRAKE_ONSET_MPS2 = 0.5
+CLOSING_BRAKE_ONSET_MPS2 = 1.0
 """Car following also brakes at the constant deceleration that matches a slower lead's speed at the standstill
 gap once that deceleration exceeds this: a kinematic guard for approaching a queue, which the linear spacing laws
 answer late (they would then need the safety layer) [m/s^2]."""
@@ -84,6 +92,229 @@ def creep_accel_mps2(speed_mps: float, distance_to_line_m: float, params: Contro
 
 
 @dataclass(frozen=True)
+class SignalTrustParams:
+    """When the controller trusts the next signal's SPaT, and how it approaches a signal whose SPaT it does not
+    trust."""
+
+    max_spat_age_s: float = 1.0
+    """SPaT older than this is not used: ten missed messages at SAE J2735's 10 Hz. A fixed-time program bridges
+    such a gap; a longer one may hide a change of program [s]."""
+    switch_tolerance_s: float = 0.5
+    """Around a switch, the camera and SPaT (or a message and its own program) may disagree this long before
+    the disagreement counts as a contradiction: five control periods for the camera's and the message's
+    latency [s]."""
+    spat_range_margin_m: float = 50.0
+    """SPaT counts as missing only once the signal is this much closer than the V2I range
+    (``ControllerParams.spat_range_m``): where exactly a link comes up is not known [m]."""
+    fallback_brake_onset_mps2: float = 1.5
+    """Without trusted SPaT and before the camera sees the light, the ego stays able to stop at the line: it
+    brakes once stopping there needs this deceleration, below the 2 m/s^2 comfort limit so that the
+    jerk-limited command keeps up [m/s^2]."""
+    yellow_stop_decel_mps2: float = 3.0
+    """On a yellow the camera sees (SPaT not trusted), the ego stops when that needs at most this constant
+    deceleration: 10 ft/s^2, the deceleration of ITE's yellow-change interval formula [m/s^2]."""
+    min_yellow_s: float = 3.0
+    """Yellow duration assumed without trusted SPaT: the MUTCD minimum (section 4D.26) [s]."""
+    yellow_go_margin_s: float = 0.5
+    """Such a yellow is run only if the front reaches the line this long before the assumed yellow ends [s]."""
+    red_stop_decel_mps2: float = 6.0
+    """While the camera sees red, the ego stays able to stop at the line with this deceleration, whatever SPaT
+    announces: a green that comes later than announced (SPaT timing off by more than Pass-at-Green's 1 s
+    margin) is then an emergency stop, not a red-light violation. 0.75 x the 8 m/s^2 braking limit leaves room
+    for the brake build-up; a correct SPaT never needs it (on the Arlington route the hardest such stop a
+    nominal run could have needed is 4.5 m/s^2) [m/s^2]."""
+    red_guard_m: float = 0.05
+    """The camera's red-light guard stops the front at least this far before the line [m]."""
+
+    def __post_init__(self) -> None:
+        for name in (
+            "max_spat_age_s",
+            "fallback_brake_onset_mps2",
+            "yellow_stop_decel_mps2",
+            "min_yellow_s",
+            "red_stop_decel_mps2",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("switch_tolerance_s", "spat_range_margin_m", "yellow_go_margin_s", "red_guard_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class SignalStatus:
+    """What the controller knows of the next signal at one step."""
+
+    signal_id: str
+    distance_m: float
+    """Distance from the ego's front to the stop line (camera, else SPaT, else map) [m]."""
+    trusted: bool
+    """Whether its SPaT is used."""
+    reason: str = ""
+    """Why the SPaT is not trusted ("" when it is)."""
+    perceived_state: SignalState | None = None
+    """The light as the camera sees it, ``None`` when out of view."""
+    yellow_seen_since_s: float | None = None
+    """When the camera first saw the current yellow, ``None`` when not yellow or when it came into view
+    yellow (start unknown) [s]."""
+
+
+_NEXT_STATE: dict[SignalState, SignalState] = {"G": "Y", "Y": "R", "R": "G"}
+"""The state each state switches to."""
+
+
+def _program_states(msg: SpatMessage, t_s: float, tolerance_s: float) -> set[SignalState]:
+    assert msg.program is not None
+    return {msg.program.state_at(x)[0] for x in (t_s - tolerance_s, t_s, t_s + tolerance_s)}
+
+
+def spat_self_consistent(msg: SpatMessage, tolerance_s: float) -> bool:
+    """Whether a message's state agrees with its own broadcast program at its timestamp (within the
+    tolerance); a message without a program is consistent by definition."""
+    return msg.program is None or msg.state in _program_states(msg, msg.timestamp_s, tolerance_s)
+
+
+def spat_predicted_states(msg: SpatMessage, t_s: float, tolerance_s: float) -> set[SignalState]:
+    """The states a message allows for its signal at ``t_s``, within the tolerance: from the program when
+    there is one, else the message's state and, near or after its end, the next state."""
+    if msg.program is not None:
+        return _program_states(msg, t_s, tolerance_s)
+    states = {msg.state}
+    if t_s >= msg.min_end_time_s - tolerance_s:
+        states.add(_NEXT_STATE[msg.state])
+    return states
+
+
+def stoppable_accel_mps2(speed_mps: float, distance_m: float, dt_s: float, onset_mps2: float) -> float:
+    """The constant deceleration that stops the front just before a line, from the end of the next period,
+    once it exceeds ``onset_mps2``; ``inf`` before (no constraint) [m/s^2]."""
+    v = max(speed_mps, 0.0)
+    if v <= 0.0:
+        return math.inf
+    room = distance_m - STOP_TARGET_BEFORE_LINE_M - v * dt_s
+    if room <= 0.05:
+        return -v / dt_s
+    a = -v * v / (2.0 * room)
+    return a if a < -onset_mps2 else math.inf
+
+
+class SignalTrust:
+    """Decides whether the next signal's SPaT may be used, and gives the modes a SPaT they can act on.
+
+    Each step :meth:`assess` finds the next signal (the nearest of the map's, the camera's and the messages'),
+    remembers the newest message of every signal (bridging lost messages while they are younger than
+    ``max_spat_age_s``) and returns the observation the modes see with the signal's :class:`SignalStatus`:
+
+    - trusted: the observation unchanged when its first message is the next signal's and fresh; else with the
+      remembered message first (brought up to date from its program when it is old);
+    - not trusted: a message built from what the camera sees (no program, no timing: a green may end at any
+      moment), or a red while the light is out of view.
+
+    A contradiction (a message against its own program, or against the camera) makes the signal's SPaT
+    untrusted for the rest of the run; a missing or old message only while it lasts.
+    """
+
+    def __init__(self, params: SignalTrustParams, spat_range_m: float, control_period_s: float) -> None:
+        self.params = params
+        self.spat_range_m = spat_range_m
+        self.control_period_s = control_period_s
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every message, contradiction and yellow."""
+        self._memory: dict[str, tuple[SpatMessage, float]] = {}
+        self._contradicted: dict[str, str] = {}
+        self._last_seen: dict[str, SignalState | None] = {}
+        self._yellow_since: dict[str, float | None] = {}
+
+    @property
+    def contradicted(self) -> dict[str, str]:
+        """Signals whose SPaT contradicted itself or the camera, with the reason."""
+        return dict(self._contradicted)
+
+    def _track_yellow(self, signal_id: str, seen: SignalState | None, t_s: float) -> float | None:
+        prev = self._last_seen.get(signal_id)
+        self._last_seen[signal_id] = seen
+        if seen != "Y":
+            self._yellow_since.pop(signal_id, None)
+            return None
+        if prev != "Y":
+            # seen switching from green: it began within the last period; else its start is unknown
+            self._yellow_since[signal_id] = t_s - self.control_period_s if prev == "G" else None
+        return self._yellow_since.get(signal_id)
+
+    def _up_to_date(self, msg: SpatMessage, t_s: float) -> SpatMessage:
+        if msg.program is None or t_s - msg.timestamp_s <= 0.5 * self.control_period_s:
+            return msg
+        state, end_s = msg.program.state_at(t_s)
+        return replace(msg, state=state, min_end_time_s=end_s, likely_end_time_s=end_s)
+
+    def assess(self, obs: Observation) -> tuple[Observation, SignalStatus | None]:
+        """The observation the modes see, and the next signal's status (``None`` when no signal is near)."""
+        p = self.params
+        t = obs.t_s
+        for m in obs.spat:
+            self._memory[m.signal_id] = (m, obs.s_m)
+        seen = obs.perceived_signal
+        ahead: dict[str, float] = {}
+        if obs.next_signal is not None:
+            ahead[obs.next_signal.id] = obs.next_signal.distance_m
+        for m in obs.spat:
+            ahead.setdefault(m.signal_id, m.distance_m)
+        if seen is not None:
+            ahead.setdefault(seen.signal_id, seen.distance_m)
+        if obs.next_signal is None:  # no map: the remembered messages tell where the signals are
+            for sid, (m, s_rx) in self._memory.items():
+                ahead.setdefault(sid, m.distance_m - (obs.s_m - s_rx))
+        ahead = {k: d for k, d in ahead.items() if d >= 0.0}
+        if not ahead:
+            return obs, None
+        sid = min(ahead, key=lambda k: ahead[k])
+        msg = next((m for m in obs.spat if m.signal_id == sid), None)
+        if seen is not None and seen.signal_id == sid:
+            d = seen.distance_m
+        elif msg is not None:
+            d = msg.distance_m
+        else:
+            d = ahead[sid]
+        if msg is None and sid in self._memory:
+            m, s_rx = self._memory[sid]
+            msg = replace(m, distance_m=m.distance_m - (obs.s_m - s_rx))
+        seen_state = seen.state if seen is not None and seen.signal_id == sid else None
+        yellow_since = self._track_yellow(sid, seen_state, t)
+        reason = self._contradicted.get(sid, "")
+        tol = p.switch_tolerance_s
+        if not reason and msg is not None:
+            if not spat_self_consistent(msg, tol):
+                reason = self._contradicted[sid] = f"SPaT state {msg.state} contradicts its own program"
+            elif seen_state is not None and seen_state not in spat_predicted_states(msg, t, tol):
+                reason = self._contradicted[sid] = f"the camera sees {seen_state}, SPaT says {msg.state}"
+        if not reason:
+            if msg is None:
+                if d > self.spat_range_m - p.spat_range_margin_m and seen_state is None:
+                    return obs, None  # not within V2I range yet
+                reason = "no SPaT received"
+            elif t - msg.timestamp_s > p.max_spat_age_s + 1e-9:
+                reason = f"SPaT {t - msg.timestamp_s:.1f} s old"
+        status = SignalStatus(sid, d, not reason, reason, seen_state, yellow_since)
+        further = tuple(m for m in obs.spat if m.signal_id != sid and m.distance_m > d)
+        if not reason:
+            assert msg is not None
+            use = self._up_to_date(msg, t)
+            if obs.spat and obs.spat[0] is msg and use is msg:
+                return obs, status
+            return replace(obs, spat=(replace(use, distance_m=d), *further)), status
+        state: SignalState = seen_state if seen_state is not None else "R"
+        end_s = math.inf
+        if state == "G":
+            end_s = t  # a green of unknown timing may end at any moment
+        elif state == "Y":
+            end_s = t if yellow_since is None else max(t, yellow_since + p.min_yellow_s)
+        synth = SpatMessage(sid, d, state, end_s, end_s, program=None, timestamp_s=t)
+        return replace(obs, spat=(synth, *further)), status
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     """Which modes a case lets the controller use."""
 
@@ -107,6 +338,8 @@ class ControllerConfig:
     """Feedback gain tracking the Transition State's speed [1/s]."""
     lane_change_min_distance_to_intersection_m: float = 80.0
     """No lane change is started closer than this to a signal or STOP sign [m]."""
+    signal_trust: SignalTrustParams = field(default_factory=SignalTrustParams)
+    """When SPaT is trusted, and the approach to a signal whose SPaT is not."""
 
 
 @dataclass(frozen=True)
@@ -165,6 +398,7 @@ class HighLevelController:
         self.lane_mode = LaneChangeMode(p, v, reference=ref)
         self.gap_params = GapAcceptanceParams()
         self.safety = SafetyLayer(p, v)
+        self.signal_trust = SignalTrust(self.config.signal_trust, p.spat_range_m, p.control_period_s)
         self.reset()
 
     # ---- bookkeeping -------------------------------------------------------------------------------------------
@@ -182,6 +416,10 @@ class HighLevelController:
         ):
             m.reset()
         self.lane_mode.cancel()
+        self.signal_trust.reset()
+        self._signal_status: SignalStatus | None = None
+        self._fallback_signal: str | None = None
+        self._yellow_run: dict[str, bool] = {}
         self._stop_idx = 0
         self._stop_state: _StopState | None = None
         self._mode = "start"
@@ -224,10 +462,13 @@ class HighLevelController:
         if st.stop.kind == "stop_sign":
             waited = obs.t_s - (st.stopped_since_s or obs.t_s)
             return waited + 1e-9 >= self.params.stop_sign_wait_s and obs.junction_clear
+        seen = obs.perceived_signal
+        if seen is not None and seen.signal_id == st.stop.id:
+            return seen.state == "G"  # the camera sees the light the ego waits at
         for msg in obs.spat:
             if msg.signal_id == st.stop.id:
                 return msg.state == "G"
-        return False  # no SPaT for the signal the ego waits at: stay
+        return False  # neither the camera nor SPaT tells the state of the signal the ego waits at: stay
 
     def _mandatory(self, obs: Observation) -> tuple[float, str, str, bool, float] | None:
         """(accel, mode, reason, emergency, v_ref) while a mandatory stop is being made, else None."""
@@ -365,6 +606,15 @@ class HighLevelController:
                 self._signal_id = msg.signal_id
                 self.pag.reset()
                 self.eco_approach.reset()
+            status = self._signal_status
+            if status is not None and not status.trusted and status.signal_id == msg.signal_id:
+                a, mode, reason, v_ref = self._signal_fallback(obs, status)
+                return a, mode, reason, v_ref, cross
+            if self._fallback_signal == msg.signal_id:
+                # SPaT is back for a signal approached without it: plan afresh
+                self._fallback_signal = None
+                self.pag.reset()
+                self.eco_approach.reset()
             if self._road_phase == "approach" and self.eco_approach.stopped_at_line(obs):
                 if msg.state == "G":
                     self._road_phase = "departure"
@@ -386,6 +636,73 @@ class HighLevelController:
             self._road_phase = "cruise"
         a, mode, reason, v_ref = self._cruise(obs, "no signal or STOP sign ahead")
         return a, mode, reason, v_ref, cross
+
+    def _yellow_run_ok(self, obs: Observation, status: SignalStatus) -> bool:
+        """Whether to run a yellow the camera sees (SPaT not trusted); decided once per yellow: stop when that
+        needs at most ``yellow_stop_decel_mps2``; else go when the front reaches the line well before the
+        assumed yellow ends; else stop if the brakes can, go if not."""
+        sid = status.signal_id
+        if sid in self._yellow_run:
+            return self._yellow_run[sid]
+        tp = self.config.signal_trust
+        v = max(obs.speed_mps, 0.0)
+        room = status.distance_m - STOP_TARGET_BEFORE_LINE_M
+        need = v * v / (2.0 * room) if room > 0.05 else math.inf
+        since = status.yellow_seen_since_s
+        left_s = since + tp.min_yellow_s - obs.t_s if since is not None else 0.0
+        if need <= tp.yellow_stop_decel_mps2:
+            go = False
+        elif v > 0.1 and status.distance_m / v <= left_s - tp.yellow_go_margin_s:
+            go = True
+        else:
+            go = need > 0.9 * self.params.max_brake_decel_mps2
+        self._yellow_run[sid] = go
+        return go
+
+    def _signal_fallback(self, obs: Observation, status: SignalStatus) -> tuple[float, str, str, float]:
+        """(accel, mode, reason, v_ref) at a signal whose SPaT is not trusted: only plans that can stop.
+
+        ``obs.spat[0]`` is :class:`SignalTrust`'s message built from the camera. Stopped at the line: wait until
+        the camera sees green, then Eco-Departure. Green (or a yellow too late to stop for): pass. Red or a
+        yellow to stop for: an Eco-Approach stop. Light out of view: Eco-Cruise, braking as needed to stay able
+        to stop at the line.
+        """
+        sid, d, seen = status.signal_id, status.distance_m, status.perceived_state
+        if self._fallback_signal != sid:
+            self._fallback_signal = sid
+            self.pag.reset()
+            self.eco_approach.reset()
+        if seen != "Y":
+            self._yellow_run.pop(sid, None)
+        why = f"SPaT of {sid} not trusted ({status.reason})"
+        dt = self.params.control_period_s
+        self._road_phase = "approach"
+        if obs.speed_mps < self.params.stop_speed_mps and 0.0 <= d <= self.eco_approach.ap.stopped_zone_m:
+            if seen == "G":
+                self._road_phase = "departure"
+                self.eco_departure.reset()
+                rec = self.eco_departure.update(obs)
+                return rec.accel_mps2, "eco-departure", f"{why}: the camera sees green", rec.speed_mps
+            a = standstill_accel_mps2(obs.speed_mps, dt, self.params.comfort_decel_mps2)
+            return a, "eco-approach", f"{why}: waiting for the camera to see green", 0.0
+        if seen == "G" or (seen == "Y" and self._yellow_run_ok(obs, status)):
+            a, _, _, v_ref = self._cruise(obs, "")
+            light = "green" if seen == "G" else "a yellow too late to stop for"
+            return a, "cautious-approach", f"{why}: the camera sees {light}: passing", v_ref
+        if seen is not None:
+            rec = self.eco_approach.update(obs)
+            light = "red" if seen == "R" else "yellow"
+            return (
+                rec.accel_mps2,
+                "eco-approach",
+                f"{why}: the camera sees {light}: {rec.reason}",
+                rec.speed_mps,
+            )
+        a, _, _, v_ref = self._cruise(obs, "")
+        a_stop = stoppable_accel_mps2(
+            obs.speed_mps, d, dt, self.config.signal_trust.fallback_brake_onset_mps2
+        )
+        return min(a, a_stop), "cautious-approach", f"{why}: light out of view: staying able to stop", v_ref
 
     # ---- car following and lane change (Figure 7) ----------------------------------------------------------------
     def _car_following(self, obs: Observation) -> tuple[float, str, str] | None:
@@ -446,6 +763,7 @@ class HighLevelController:
     # ---- the step -------------------------------------------------------------------------------------------------
     def step(self, obs: Observation) -> Command:
         """The command for this control step."""
+        obs, self._signal_status = self.signal_trust.assess(obs)
         cross = False
         emergency = False
         mand = self._mandatory(obs)
@@ -499,6 +817,22 @@ class HighLevelController:
             if a_req < -onset:
                 # never ask for more than reaching the new limit within one period
                 a = min(a, max(a_req, (obs.next_speed_limit_mps - obs.speed_mps) / dt))
+        # never enter on red: whatever a mode or SPaT says, stay able to stop before a line the camera sees red
+        # (a green SPaT announces may come late) and stop there if it is still red
+        seen = obs.perceived_signal
+        if seen is not None and seen.state == "R" and seen.distance_m >= 0.0:
+            tp = self.config.signal_trust
+            a_red = min(
+                stoppable_accel_mps2(obs.speed_mps, seen.distance_m, dt, tp.red_stop_decel_mps2),
+                line_guard_accel_mps2(
+                    obs.speed_mps, a, seen.distance_m, dt, tp.red_guard_m, self.params.max_brake_decel_mps2
+                ),
+            )
+            if a_red < a:
+                a, reason = (
+                    a_red,
+                    f"the camera sees {seen.signal_id} red: staying able to stop before the line",
+                )
         safe = self.safety.apply(obs, a)
         if safe.overridden:
             self.safety_log.append(
@@ -506,6 +840,7 @@ class HighLevelController:
             )
             reason = f"safety override: {safe.cause}"
         a = safe.accel_mps2
+        status = self._signal_status
         self._set_mode(obs, mode, reason)
         self._a_prev = a
         return Command(
@@ -514,5 +849,9 @@ class HighLevelController:
             lane_change=lane_change,
             cross_junction=cross,
             reason=reason,
-            info={"v_ref_mps": v_ref, "safety_override": 1.0 if safe.overridden else 0.0},
+            info={
+                "v_ref_mps": v_ref,
+                "safety_override": 1.0 if safe.overridden else 0.0,
+                "spat_untrusted": 1.0 if status is not None and not status.trusted else 0.0,
+            },
         )

@@ -182,6 +182,13 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_sweep(parser: argparse.ArgumentParser) -> None:
+    from ecodrive.experiments.sweep import add_sweep_arguments, sweep_command
+
+    add_sweep_arguments(parser)
+    parser.set_defaults(func=sweep_command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ecodrive`` command."""
     p = _Parser(prog="ecodrive", description="Eco-driving for connected and automated vehicles.")
@@ -228,6 +235,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="backend of the cases without traffic (default sumo, for the HBEFA4 cross-check)",
     )
     r.set_defaults(func=_cmd_reproduce)
+
+    w = sub.add_parser("sweep", help="Monte Carlo sweep over traffic seeds (process pool or a Dask cluster)")
+    _add_sweep(w)
 
     c = sub.add_parser("cases", help="list the cases")
     c.set_defaults(func=_cmd_cases)

@@ -5,9 +5,11 @@ A sweep of one case (default ``acc``, the paper's case 3) over ``--seeds`` traff
 ``workers=2`` (alternating which goes first when repeated). Before the timed sweeps an untimed sweep of the same
 runs builds the SUMO network, writes the seeds' demand files and loads numba's cache, so that both timed sweeps
 find the same warm caches. A sweep's time is the wall time of ``run_sweep`` (planning, every run in its own
-spawned process, ``runs.csv``, ``stats.csv`` and the figure). A plain script, not a timed test:
+spawned process, ``runs.csv``, ``stats.csv`` and the figure). The 1-minute load average is printed before each
+sweep: on a shared machine the best of the repeats is the figure least disturbed by other jobs. A plain script,
+not a timed test:
 
-    .venv/bin/python benchmarks/bench_sweep.py [--case acc] [--seeds 8] [--repeat 1]
+    .venv/bin/python benchmarks/bench_sweep.py [--case acc] [--seeds 8] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -75,18 +77,26 @@ def main() -> None:
         print(f"warm-up sweep ({opts.seeds} runs, 2 workers, untimed): {warm:.1f} s")
         for r in range(opts.repeat):
             for workers in (1, 2) if r % 2 == 0 else (2, 1):
+                load = os.getloadavg()[0]
                 wall, run_s = _sweep(spec, root, f"w{workers}-{r}", workers)
                 times[workers].append(wall)
                 per_run[workers].append(run_s)
                 print(
                     f"  {workers} worker(s): {wall:.1f} s, {60 * opts.seeds / wall:.1f} runs/min "
-                    f"(median run {run_s:.2f} s in its worker)"
+                    f"(median run {run_s:.2f} s in its worker; load average {load:.2f} before)"
                 )
-    t1, t2 = statistics.median(times[1]), statistics.median(times[2])
-    print(f"sweep of {opts.seeds} SUMO runs ({opts.case} with traffic, arlington):")
-    print(f"  1 worker : {t1:.1f} s = {60 * opts.seeds / t1:.1f} runs/min")
-    print(f"  2 workers: {t2:.1f} s = {60 * opts.seeds / t2:.1f} runs/min")
-    print(f"  ratio    : {t1 / t2:.2f} (goal >= 1.8)")
+    print(
+        f"sweep of {opts.seeds} SUMO runs ({opts.case} with traffic, arlington), best / median of {opts.repeat}:"
+    )
+    for workers in (1, 2):
+        best, med = min(times[workers]), statistics.median(times[workers])
+        print(
+            f"  {workers} worker(s): {best:.1f} / {med:.1f} s = {60 * opts.seeds / best:.1f} / "
+            f"{60 * opts.seeds / med:.1f} runs/min"
+        )
+    ratio_best = min(times[1]) / min(times[2])
+    ratio_med = statistics.median(times[1]) / statistics.median(times[2])
+    print(f"  ratio 2 workers / 1 worker: {ratio_best:.2f} best, {ratio_med:.2f} median (goal >= 1.8)")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 

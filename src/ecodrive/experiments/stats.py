@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import functools
 import math
+import statistics
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-import pandas as pd
+if TYPE_CHECKING:  # pandas is imported where it is used: importing this module (and the CLI) stays light
+    import pandas as pd
 
 KEY_COLUMNS: tuple[str, ...] = ("case", "seed", "demand_veh_per_hour", "erratic_share", "offset_shift_s")
 """The columns of ``runs.csv`` that identify a run (a level left empty was not swept)."""
@@ -161,15 +163,15 @@ def mean_ci(values: Iterable[float], confidence: float = CONFIDENCE) -> MeanCI:
 
     Non-finite values (runs without that metric) are left out.
     """
-    x = np.asarray([float(v) for v in values], dtype=float)
-    x = x[np.isfinite(x)]
-    n = int(x.size)
+    x = [float(v) for v in values]
+    x = [v for v in x if math.isfinite(v)]
+    n = len(x)
     if n == 0:
         return MeanCI(0, math.nan, math.nan, math.nan, math.nan)
-    mean = float(np.mean(x))
+    mean = statistics.fmean(x)
     if n < 2:
         return MeanCI(1, mean, math.nan, math.nan, math.nan)
-    std = float(np.std(x, ddof=1))
+    std = statistics.stdev(x)
     half = t_quantile(0.5 + 0.5 * confidence, n - 1) * std / math.sqrt(n)
     return MeanCI(n, mean, std, mean - half, mean + half)
 
@@ -179,6 +181,8 @@ def read_runs(runs_csv: str | Path) -> pd.DataFrame:
 
     A half-written last line (an interrupted sweep) is ignored.
     """
+    import pandas as pd
+
     path = Path(runs_csv)
     text = path.read_text(encoding="utf-8")
     if text and not text.endswith("\n"):
@@ -209,7 +213,11 @@ def ordered_cases(names: Iterable[str]) -> list[str]:
 
 def _level_key(levels: Iterable[object]) -> tuple[float | None, ...]:
     """Level values as a hashable key (NaN, a level not swept, becomes ``None``)."""
-    return tuple(None if pd.isna(v) else float(v) for v in levels)  # type: ignore[arg-type]
+    out: list[float | None] = []
+    for v in levels:
+        value = None if v is None else float(v)  # type: ignore[arg-type]
+        out.append(None if value is None or math.isnan(value) else value)
+    return tuple(out)
 
 
 def swept_levels(runs: pd.DataFrame) -> list[str]:
@@ -239,6 +247,8 @@ def paired_reductions(
     ``runs`` is :func:`read_runs`'s table (only ``status == "ok"`` rows are used). Returns a long table with
     the columns ``case, reference, <levels>, seed, quantity, value``.
     """
+    import pandas as pd
+
     cols = ["case", "reference", *LEVEL_COLUMNS, "seed", "quantity", "value"]
     ok = runs[runs["status"] == "ok"] if "status" in runs.columns else runs
     if ok.empty:
@@ -283,6 +293,8 @@ def _stat_row(
     n_failed: int,
     with_total: bool,
 ) -> dict[str, object]:
+    import pandas as pd
+
     ci = mean_ci(pd.to_numeric(values, errors="coerce"))
     total = float(pd.to_numeric(values, errors="coerce").sum()) if with_total else math.nan
     return {
@@ -314,6 +326,8 @@ def compute_stats(
     and for each of ``extra_pairs`` (default case 2 ``v2i`` against case 1 ``eco-cruise``). ``n`` counts the
     successful runs with a value, ``n_failed`` the case's failed runs at that level.
     """
+    import pandas as pd
+
     runs = read_runs(runs_csv)
     if runs.empty:
         return pd.DataFrame(columns=list(STATS_COLUMNS))

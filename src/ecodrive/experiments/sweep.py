@@ -40,13 +40,15 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from ecodrive.errors import ScenarioError, UsageError
 from ecodrive.experiments.executors import run_dask, run_local
 from ecodrive.experiments.runlog import RunLog, one_line
-from ecodrive.experiments.stats import DEFAULT_REFERENCE, EXTRA_PAIRS, KEY_COLUMNS, compute_stats
-from ecodrive.scenario import Scenario, scenario_from_dict
+from ecodrive.experiments.stats import DEFAULT_REFERENCE, EXTRA_PAIRS, KEY_COLUMNS
+
+if TYPE_CHECKING:  # the scenario models (pydantic) load when a sweep starts: the CLI's parser stays light
+    from ecodrive.scenario import Scenario
 
 Backend = Literal["sumo", "kinematic"]
 
@@ -221,6 +223,8 @@ def vary_scenario(
     See the module docstring for how each level is applied. Raises ``UsageError`` if a traffic level is asked of
     a scenario without traffic, ``ScenarioError`` if the result is not a valid scenario.
     """
+    from ecodrive.scenario import scenario_from_dict
+
     data = scenario.model_dump(mode="python")
     if demand_veh_per_hour is not None or erratic_share is not None:
         if scenario.traffic is None:
@@ -469,7 +473,8 @@ def _check_invariants(out_dir: Path, spec: SweepSpec) -> None:
     write_json(path, meta)
 
 
-def _progress(enabled: bool, total: int, description: str) -> Any:
+def _progress(enabled: bool) -> Any:
+    """A rich progress bar on stderr (runs done, ok, failed, elapsed, remaining)."""
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -533,7 +538,7 @@ def run_sweep(
             if scheduler
             else f"{n_local} local process{'' if n_local == 1 else 'es'}"
         )
-        with _progress(progress, len(todo), f"sweep {spec.scenario.name} ({spec.backend})") as bar:
+        with _progress(progress) as bar:
             job = bar.add_task(
                 f"sweep {spec.scenario.name} ({spec.backend})", total=len(todo), ok=0, failed=0
             )
@@ -575,7 +580,8 @@ def run_sweep(
 def _write_outputs(out: Path, spec: SweepSpec, reference: str | None) -> None:
     """``stats.csv`` and ``distributions.png`` from ``runs.csv`` (both atomically)."""
     from ecodrive.atomic import atomic_open
-    from ecodrive.experiments.sweep_figure import plot_distributions
+    from ecodrive.experiments.stats import compute_stats
+    from ecodrive.report.sweep_figure import plot_distributions
 
     stats = compute_stats(out / RUNS_CSV, reference, EXTRA_PAIRS)
     with atomic_open(out / STATS_CSV, "w") as fh:
@@ -679,7 +685,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
         type=_arg_type(lambda t: parse_range(t, "--offset-shift", SHIFT_BOUNDS_S)),
         default=None,
         metavar="LO:HI:STEP",
-        help="shifts added to every signal offset [s] (modulo each cycle)",
+        help="shifts added to every signal offset [s] (modulo each cycle); negative: --offset-shift=-30:30:10",
     )
     parser.add_argument(
         "--erratic",

@@ -6,7 +6,8 @@ and a message older than a timeout counts as lost. Loss is a Bernoulli draw per 
 :class:`numpy.random.Generator`, so runs are reproducible.
 
 SPaT (signal phase and timing) for the ego is built from the backend's ground truth by
-:func:`spat_from_views`, with optional faults (message loss, staleness) through :class:`SpatFaults`.
+:func:`spat_from_views`, with optional faults (message loss, staleness, wrong states, a broadcaster whose
+timing is off) through :class:`SpatFaults`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -127,29 +128,61 @@ def lead_from_view(lead: OtherVehicle, message: V2VMessage | None, t_s: float) -
 
 @dataclass(frozen=True)
 class SpatFaults:
-    """Faults injected into SPaT reception (default: none)."""
+    """Faults injected into SPaT reception (default: none).
+
+    Three kinds: messages that do not arrive (``loss_probability``), messages that arrive old
+    (``staleness_s``), and messages that disagree with the real signal: a wrong state now and then
+    (``wrong_state_probability``) or a broadcaster whose timing is off by ``time_shift_s`` (a lying offset:
+    every message, state, end times and program alike, describes the signal as it will be ``time_shift_s``
+    later; the messages are fresh and consistent with one another, so only the real light shows the lie).
+    """
 
     loss_probability: float = 0.0
     """Probability that one signal's message is missing at one step (independent draws) [-]."""
     staleness_s: float = 0.0
     """Age of the messages received: they describe the signal as it was this long ago [s]."""
+    wrong_state_probability: float = 0.0
+    """Probability that one message reports a wrong state (one of the two other states, equally likely;
+    the timing fields stay as they are) [-]."""
+    time_shift_s: float = 0.0
+    """Error of the broadcaster's timing: the messages describe the signal as it will be this much later
+    (negative: earlier) [s]."""
 
     def __post_init__(self) -> None:
-        if not (0.0 <= self.loss_probability <= 1.0):
-            raise ValueError(f"loss_probability must be in [0, 1], got {self.loss_probability!r}")
+        for name in ("loss_probability", "wrong_state_probability"):
+            value = getattr(self, name)
+            if not (0.0 <= value <= 1.0):
+                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
         if not (math.isfinite(self.staleness_s) and self.staleness_s >= 0):
             raise ValueError(f"staleness_s must be a finite number >= 0, got {self.staleness_s!r}")
+        if not math.isfinite(self.time_shift_s):
+            raise ValueError(f"time_shift_s must be a finite number, got {self.time_shift_s!r}")
+
+    @property
+    def any(self) -> bool:
+        """Whether any fault is set."""
+        return bool(
+            self.loss_probability or self.staleness_s or self.wrong_state_probability or self.time_shift_s
+        )
+
+
+_OTHER_STATES: dict[SignalState, tuple[SignalState, SignalState]] = {
+    "G": ("Y", "R"),
+    "Y": ("G", "R"),
+    "R": ("G", "Y"),
+}
+"""The wrong states a faulty message may report instead of each state."""
 
 
 def program_state(program: SignalProgram, t_s: float) -> tuple[SignalState, float]:
     """State of a fixed-time program at ``t_s`` and the absolute time that state ends [s]."""
-    tau = (t_s - program.offset_s) % program.cycle_s
-    cycle_start = t_s - tau
-    if tau < program.green_s:
-        return "G", cycle_start + program.green_s
-    if tau < program.green_s + program.yellow_s:
-        return "Y", cycle_start + program.green_s + program.yellow_s
-    return "R", cycle_start + program.cycle_s
+    return program.state_at(t_s)
+
+
+def shifted_program(program: SignalProgram, time_shift_s: float) -> SignalProgram:
+    """The program as a broadcaster whose timing runs ``time_shift_s`` ahead describes it."""
+    offset = (program.offset_s - time_shift_s) % program.cycle_s
+    return replace(program, offset_s=offset)
 
 
 def spat_from_views(
@@ -163,25 +196,35 @@ def spat_from_views(
     """SPaT messages of the signals ahead within ``range_m``, nearest first.
 
     For a fixed-time signal the earliest and the likely end of the current state are both its next switch.
-    With ``faults``, each message is dropped with ``faults.loss_probability`` (drawn from ``rng``, required
-    then) and describes the signal as it was ``faults.staleness_s`` ago (state and end time from the broadcast
-    program; without a program only the timestamp ages).
+    With ``faults`` (see :class:`SpatFaults`), each message is dropped with ``faults.loss_probability``
+    (drawn from ``rng``, required for any random fault), describes the signal as it was ``faults.staleness_s``
+    ago and as a broadcaster ``faults.time_shift_s`` ahead would (state and end time from the broadcast
+    program; without a program only the timestamp ages and the end time shifts), and reports a wrong state
+    with ``faults.wrong_state_probability``.
     """
-    loss = faults.loss_probability if faults is not None else 0.0
-    staleness_s = faults.staleness_s if faults is not None else 0.0
-    if loss > 0.0 and rng is None:
+    f = faults if faults is not None else SpatFaults()
+    loss, wrong = f.loss_probability, f.wrong_state_probability
+    staleness_s, shift_s = f.staleness_s, f.time_shift_s
+    if (loss > 0.0 or wrong > 0.0) and rng is None:
         raise ValueError(
-            "spat_from_views: a seeded numpy Generator (rng) is required when loss_probability > 0"
+            "spat_from_views: a seeded numpy Generator (rng) is required when loss_probability or "
+            "wrong_state_probability > 0"
         )
     ahead = sorted((v for v in views if 0.0 <= v.distance_m <= range_m), key=lambda v: v.distance_m)
     out: list[SpatMessage] = []
     for view in ahead:
         if loss > 0.0 and rng is not None and (loss >= 1.0 or rng.random() < loss):
             continue
-        state, end_s = view.state, view.next_switch_s
+        state, end_s, program = view.state, view.next_switch_s, view.program
         stamp_s = t_s - staleness_s
-        if staleness_s > 0.0 and view.program is not None:
-            state, end_s = program_state(view.program, stamp_s)
+        if program is not None and shift_s != 0.0:
+            program = shifted_program(program, shift_s)
+        if program is not None and (staleness_s > 0.0 or shift_s != 0.0):
+            state, end_s = program_state(program, stamp_s)
+        elif shift_s != 0.0:
+            end_s -= shift_s
+        if wrong > 0.0 and rng is not None and (wrong >= 1.0 or rng.random() < wrong):
+            state = _OTHER_STATES[state][int(rng.random() < 0.5)]
         out.append(
             SpatMessage(
                 signal_id=view.signal_id,
@@ -189,7 +232,7 @@ def spat_from_views(
                 state=state,
                 min_end_time_s=end_s,
                 likely_end_time_s=end_s,
-                program=view.program,
+                program=program,
                 timestamp_s=stamp_s,
             )
         )

@@ -22,6 +22,16 @@ class SignalProgram:
     yellow_s: float
     offset_s: float
 
+    def state_at(self, t_s: float) -> tuple[SignalState, float]:
+        """The program's state at ``t_s`` and the absolute time that state ends [s]."""
+        tau = (t_s - self.offset_s) % self.cycle_s
+        cycle_start = t_s - tau
+        if tau < self.green_s:
+            return "G", cycle_start + self.green_s
+        if tau < self.green_s + self.yellow_s:
+            return "Y", cycle_start + self.green_s + self.yellow_s
+        return "R", cycle_start + self.cycle_s
+
 
 @dataclass(frozen=True)
 class SpatMessage:
@@ -79,6 +89,26 @@ class StopSignAhead:
 
 
 @dataclass(frozen=True)
+class SignalAhead:
+    """The next signalised stop line from the map (electronic horizon): known with or without SPaT."""
+
+    id: str
+    distance_m: float
+    """Distance from the ego's front to the stop line [m]."""
+
+
+@dataclass(frozen=True)
+class PerceivedSignal:
+    """The state of the next signal's light as the ego's camera sees it (only within the camera's range)."""
+
+    signal_id: str
+    state: SignalState
+    """The light's state as seen now."""
+    distance_m: float
+    """Distance from the ego's front to the stop line [m]."""
+
+
+@dataclass(frozen=True)
 class Observation:
     """Everything the controller may know at one control step."""
 
@@ -120,6 +150,10 @@ class Observation:
     """Whether a lane exists to the left (the backend's geometry, not a safety judgement)."""
     lane_change_allowed_right: bool = False
     """Whether a lane exists to the right."""
+    next_signal: SignalAhead | None = None
+    """The next signal's stop line from the map; ``None`` when there is none ahead or no map is given."""
+    perceived_signal: PerceivedSignal | None = None
+    """The next signal's light as the camera sees it; ``None`` beyond the camera's range (or without one)."""
 
 
 @dataclass(frozen=True)

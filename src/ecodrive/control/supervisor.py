@@ -36,7 +36,7 @@ from ecodrive.control.safety import SafetyLayer
 from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M, STOPPED_SPEED_MPS, stop_accel_mps2
 from ecodrive.modes.acc import AccMode
 from ecodrive.modes.base import ControllerParams, SpeedReference
-from ecodrive.modes.cacc import CaccMode
+from ecodrive.modes.cacc import CaccMode, v2v_accel_mps2
 from ecodrive.modes.eco_approach import EcoApproach, line_guard_accel_mps2, standstill_accel_mps2
 from ecodrive.modes.eco_cacc import EcoCaccMode
 from ecodrive.modes.eco_cruise import EcoCruise
@@ -99,10 +99,11 @@ class SignalTrustParams:
     max_spat_age_s: float = 1.0
     """SPaT older than this is not used: ten missed messages at SAE J2735's 10 Hz. A fixed-time program bridges
     such a gap; a longer one may hide a change of program [s]."""
-    switch_tolerance_s: float = 0.5
+    switch_tolerance_s: float = 0.2
     """Around a switch, the camera and SPaT (or a message and its own program) may disagree this long before
-    the disagreement counts as a contradiction: five control periods for the camera's and the message's
-    latency [s]."""
+    the disagreement counts as a contradiction: two control periods, for the camera's latency and SPaT's
+    0.1 s time resolution (J2735 TimeMark). Short, because a green announced early is caught only when it
+    fails to appear: every 0.1 s here is 1-2 m of braking distance [s]."""
     spat_range_margin_m: float = 50.0
     """SPaT counts as missing only once the signal is this much closer than the V2I range
     (``ControllerParams.spat_range_m``): where exactly a link comes up is not known [m]."""
@@ -117,14 +118,14 @@ class SignalTrustParams:
     """Yellow duration assumed without trusted SPaT: the MUTCD minimum (section 4D.26) [s]."""
     yellow_go_margin_s: float = 0.5
     """Such a yellow is run only if the front reaches the line this long before the assumed yellow ends [s]."""
-    red_stop_decel_mps2: float = 6.0
-    """While the camera sees red, the ego stays able to stop at the line with this deceleration, whatever SPaT
-    announces: a green that comes later than announced (SPaT timing off by more than Pass-at-Green's 1 s
-    margin) is then an emergency stop, not a red-light violation. 0.75 x the 8 m/s^2 braking limit leaves room
-    for the brake build-up; a correct SPaT never needs it (on the Arlington route the hardest such stop a
-    nominal run could have needed is 4.5 m/s^2) [m/s^2]."""
     red_guard_m: float = 0.05
     """The camera's red-light guard stops the front at least this far before the line [m]."""
+    confirm_brake_decel_mps2: float = 8.0
+    """Approaching a red on trusted SPaT, the ego keeps able to stop with this deceleration at the moment the
+    camera can tell that an announced green has not come (the green's announced start plus
+    ``switch_tolerance_s`` and one period): the midsize sedan's braking limit, so that the guard binds only
+    when nothing else could stop in time. Pass-at-Green crosses 1 s after a green starts: the guard then
+    binds above about 2 x 8 x (1 - 0.4) = 9.6 m/s [m/s^2]."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -132,7 +133,7 @@ class SignalTrustParams:
             "fallback_brake_onset_mps2",
             "yellow_stop_decel_mps2",
             "min_yellow_s",
-            "red_stop_decel_mps2",
+            "confirm_brake_decel_mps2",
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
@@ -186,16 +187,38 @@ def spat_predicted_states(msg: SpatMessage, t_s: float, tolerance_s: float) -> s
 
 
 def stoppable_accel_mps2(speed_mps: float, distance_m: float, dt_s: float, onset_mps2: float) -> float:
-    """The constant deceleration that stops the front just before a line, from the end of the next period,
-    once it exceeds ``onset_mps2``; ``inf`` before (no constraint) [m/s^2]."""
+    """The constant deceleration (applied from now) that stops the front ``STOP_TARGET_BEFORE_LINE_M`` before a
+    line, once it exceeds ``onset_mps2``; ``inf`` before (no constraint). At the target point: the stop within
+    the period [m/s^2]."""
     v = max(speed_mps, 0.0)
     if v <= 0.0:
         return math.inf
-    room = distance_m - STOP_TARGET_BEFORE_LINE_M - v * dt_s
+    room = distance_m - STOP_TARGET_BEFORE_LINE_M
     if room <= 0.05:
         return -v / dt_s
     a = -v * v / (2.0 * room)
     return a if a < -onset_mps2 else math.inf
+
+
+def can_stop_after_s(
+    distance_m: float,
+    speed_mps: float,
+    accel_mps2: float,
+    wait_s: float,
+    dt_s: float,
+    backup_decel_mps2: float,
+    brake_decel_mps2: float,
+) -> bool:
+    """Whether, after one period at ``accel_mps2`` and then braking at ``backup_decel_mps2`` until ``wait_s``
+    from now, the ego can still stop just before the line with ``brake_decel_mps2`` (reacting one period
+    late)."""
+    v1 = max(speed_mps + accel_mps2 * dt_s, 0.0)
+    d = distance_m - 0.5 * (speed_mps + v1) * dt_s - STOP_TARGET_BEFORE_LINE_M
+    tau = max(wait_s - dt_s, 0.0)
+    t_brake = min(tau, v1 / backup_decel_mps2)
+    v2 = v1 - backup_decel_mps2 * t_brake
+    d -= 0.5 * (v1 + v2) * t_brake
+    return d >= v2 * dt_s + v2 * v2 / (2.0 * brake_decel_mps2) - 1e-9
 
 
 class SignalTrust:
@@ -659,6 +682,41 @@ class HighLevelController:
         self._yellow_run[sid] = go
         return go
 
+    def _green_confirm_cap_mps2(self, obs: Observation, a_mps2: float) -> float:
+        """``a_mps2``, or the comfort deceleration when ``a_mps2`` would leave the ego unable to stop for a red
+        whose announced end does not come.
+
+        Approaching a red on trusted SPaT, the camera tells only at the announced green's start (plus the
+        tolerance) whether the green came; if not, the ego must still be able to stop, with
+        ``confirm_brake_decel_mps2``. The filter lets a command through while braking at the comfort limit from
+        the next period on would keep that possible, and brakes at the comfort limit when not: the least
+        intervention that keeps a way out."""
+        status = self._signal_status
+        if status is None or not status.trusted or status.perceived_state == "G" or not obs.spat:
+            return a_mps2
+        msg = obs.spat[0]
+        if msg.signal_id != status.signal_id:
+            return a_mps2
+        t, v, d = obs.t_s, max(obs.speed_mps, 0.0), status.distance_m
+        if msg.state == "R":
+            t_green = max(msg.min_end_time_s, msg.likely_end_time_s)
+        elif msg.state == "Y" and msg.program is not None:
+            if v > 0.1 and t + d / v <= msg.min_end_time_s:
+                return a_mps2  # crossing within the yellow: Pass-at-Green's yellow rule
+            t_green = msg.program.state_at(msg.min_end_time_s + 1e-6)[1]
+        else:
+            return a_mps2
+        tp = self.config.signal_trust
+        dt = self.params.control_period_s
+        wait_s = t_green + tp.switch_tolerance_s + dt - t
+        if not math.isfinite(wait_s) or wait_s <= 0.0:
+            return a_mps2
+        b_c = self.params.comfort_decel_mps2
+        b = tp.confirm_brake_decel_mps2
+        if can_stop_after_s(d, v, a_mps2, wait_s, dt, b_c, b):
+            return a_mps2
+        return min(a_mps2, -b_c)
+
     def _signal_fallback(self, obs: Observation, status: SignalStatus) -> tuple[float, str, str, float]:
         """(accel, mode, reason, v_ref) at a signal whose SPaT is not trusted: only plans that can stop.
 
@@ -692,6 +750,11 @@ class HighLevelController:
         if seen is not None:
             rec = self.eco_approach.update(obs)
             light = "red" if seen == "R" else "yellow"
+            # beyond the comfort limit (caught late by a wrong SPaT): the constant deceleration that stops on
+            # the line, up to the braking limit, rather than the approach's jerk-limited emergency profile
+            a_stop = stoppable_accel_mps2(obs.speed_mps, d, dt, self.params.comfort_decel_mps2)
+            if math.isfinite(a_stop):
+                return a_stop, "eco-approach", f"{why}: the camera sees {light}: braking hard", 0.0
             return (
                 rec.accel_mps2,
                 "eco-approach",
@@ -718,8 +781,8 @@ class HighLevelController:
         self._following = True
         if cf == "auto":
             assess = self.monitor.last
-            if lead.accel_mps2 is None:
-                mode = self.acc
+            if v2v_accel_mps2(lead, self.cacc.params.max_v2v_age_s) is None:
+                mode = self.acc  # no V2V acceleration, or one too old to use: ACC
             elif assess is not None and assess.erratic:
                 mode = self.eco_cacc
             else:
@@ -807,6 +870,11 @@ class HighLevelController:
                 a = self._a_prev + j
             elif a < self._a_prev - 2.5 * j and a > -self.params.comfort_decel_mps2:
                 a = self._a_prev - 2.5 * j
+        # ready for an announced green that does not come (a SPaT whose timing is off)
+        a_confirm = self._green_confirm_cap_mps2(obs, a)
+        if a_confirm < a:
+            a = a_confirm
+            reason = f"{reason}; ready to stop if the announced green does not come"
         # hard constraints from the map: never above the speed limit, here or where it drops ahead
         a = min(a, (obs.speed_limit_mps - obs.speed_mps) / dt)
         if obs.next_speed_limit_mps is not None and obs.next_speed_limit_mps < obs.speed_mps:
@@ -817,22 +885,19 @@ class HighLevelController:
             if a_req < -onset:
                 # never ask for more than reaching the new limit within one period
                 a = min(a, max(a_req, (obs.next_speed_limit_mps - obs.speed_mps) / dt))
-        # never enter on red: whatever a mode or SPaT says, stay able to stop before a line the camera sees red
-        # (a green SPaT announces may come late) and stop there if it is still red
+        # never enter on red: whatever a mode or SPaT says, stop before a line the camera sees red
         seen = obs.perceived_signal
         if seen is not None and seen.state == "R" and seen.distance_m >= 0.0:
-            tp = self.config.signal_trust
-            a_red = min(
-                stoppable_accel_mps2(obs.speed_mps, seen.distance_m, dt, tp.red_stop_decel_mps2),
-                line_guard_accel_mps2(
-                    obs.speed_mps, a, seen.distance_m, dt, tp.red_guard_m, self.params.max_brake_decel_mps2
-                ),
+            a_red = line_guard_accel_mps2(
+                obs.speed_mps,
+                a,
+                seen.distance_m,
+                dt,
+                self.config.signal_trust.red_guard_m,
+                self.params.max_brake_decel_mps2,
             )
             if a_red < a:
-                a, reason = (
-                    a_red,
-                    f"the camera sees {seen.signal_id} red: staying able to stop before the line",
-                )
+                a, reason = a_red, f"the camera sees {seen.signal_id} red: stopping before the line"
         safe = self.safety.apply(obs, a)
         if safe.overridden:
             self.safety_log.append(

@@ -66,28 +66,28 @@ def _matrix(*conditions: FaultCondition) -> dict[str, FaultCondition]:
     return {c.name: c for c in conditions}
 
 
-V2V = V2VChannelParams
+_V2V = V2VChannelParams
 FAULT_MATRIX: dict[str, FaultCondition] = _matrix(
     FaultCondition("nominal", "no fault: 100 ms V2V latency, every message delivered"),
-    FaultCondition("v2v-latency-0", "V2V without delay", v2v_channel=V2V(latency_s=0.0)),
-    FaultCondition("v2v-latency-0.3", "V2V messages 0.3 s late", v2v_channel=V2V(latency_s=0.3)),
+    FaultCondition("v2v-latency-0", "V2V without delay", v2v_channel=_V2V(latency_s=0.0)),
+    FaultCondition("v2v-latency-0.3", "V2V messages 0.3 s late", v2v_channel=_V2V(latency_s=0.3)),
     FaultCondition(
         "v2v-latency-1.0",
         "V2V messages 1 s late: older than the channel's 0.5 s timeout, so none is used",
-        v2v_channel=V2V(latency_s=1.0),
+        v2v_channel=_V2V(latency_s=1.0),
     ),
     FaultCondition(
         "v2v-latency-1.0-stale",
         "V2V messages 1 s late with a 2 s timeout: 1 s old accelerations reach the controller (CACC must drop "
         "them as stale)",
-        v2v_channel=V2V(latency_s=1.0, timeout_s=2.0),
+        v2v_channel=_V2V(latency_s=1.0, timeout_s=2.0),
     ),
-    FaultCondition("v2v-loss-50", "half the V2V messages lost", v2v_channel=V2V(loss_probability=0.5)),
-    FaultCondition("v2v-loss-100", "every V2V message lost", v2v_channel=V2V(loss_probability=1.0)),
+    FaultCondition("v2v-loss-50", "half the V2V messages lost", v2v_channel=_V2V(loss_probability=0.5)),
+    FaultCondition("v2v-loss-100", "every V2V message lost", v2v_channel=_V2V(loss_probability=1.0)),
     FaultCondition(
         "v2v-loss-50-latency-0.3",
         "half the V2V messages lost, the others 0.3 s late",
-        v2v_channel=V2V(latency_s=0.3, loss_probability=0.5),
+        v2v_channel=_V2V(latency_s=0.3, loss_probability=0.5),
     ),
     FaultCondition(
         "spat-loss-50", "half the SPaT messages lost", spat_faults=SpatFaults(loss_probability=0.5)
@@ -131,7 +131,7 @@ FAULT_MATRIX: dict[str, FaultCondition] = _matrix(
     FaultCondition(
         "v2x-down",
         "no V2V and no SPaT message at all",
-        v2v_channel=V2V(loss_probability=1.0),
+        v2v_channel=_V2V(loss_probability=1.0),
         spat_faults=SpatFaults(loss_probability=1.0),
     ),
 )

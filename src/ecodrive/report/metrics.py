@@ -8,7 +8,10 @@ Definitions (all documented for users in ``docs/results.md``):
 - a *STOP-sign violation* is crossing a STOP sign's line without a full stop with the front within
   ``STOP_SIGN_ZONE_M`` before the line since the previous intersection;
 - *collisions* count distinct pairs of vehicles (SUMO reports a pair every step while they overlap);
-- TTC is gap / closing speed, when closing.
+- TTC is gap / closing speed, when closing;
+- comfort: ``share_abs_accel_over_2_mps2`` is the share of the steps whose acceleration exceeds
+  ``HARSH_ACCEL_MPS2`` in magnitude (2 m/s^2, the comfort deceleration limit of the controller), and
+  ``p95_abs_jerk_mps3`` the 95th percentile of the absolute jerk (``max_abs_jerk_mps3`` is its maximum).
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ MOVING_SPEED_MPS = 1.0
 """The ego must exceed this speed between two counted stops [m/s]."""
 STOP_SIGN_ZONE_M = 3.0
 """A full stop counts for a STOP sign when the front is within this distance before the line [m]."""
+HARSH_ACCEL_MPS2 = 2.0
+"""An acceleration above this in magnitude counts against comfort: the controller's comfort deceleration
+limit, so that its planned stops at exactly that limit do not count [m/s^2]."""
 SUMMARY_KEYS: tuple[str, ...] = (
     "case",
     "scenario",
@@ -157,6 +163,8 @@ def summarise(
         "max_accel_mps2": r(float(np.max(a))),
         "min_accel_mps2": r(float(np.min(a))),
         "max_abs_jerk_mps3": r(float(np.max(np.abs(jerk[1:]))) if len(jerk) > 1 else 0.0),
+        "p95_abs_jerk_mps3": r(float(np.percentile(np.abs(jerk[1:]), 95.0)) if len(jerk) > 1 else 0.0),
+        "share_abs_accel_over_2_mps2": r(float(np.mean(np.abs(a) > HARSH_ACCEL_MPS2 + 1e-6)), 5),
         "min_gap_m": r(min_gap),
         "min_ttc_s": r(min_ttc),
         "lane_changes": int(np.sum(lanes[1:] != lanes[:-1])),

@@ -4,19 +4,32 @@ The runner is the only place where a backend, the controller and the vehicle mee
 backend's ground truth, turns it into the controller's :class:`Observation` (through the V2X layer), asks the
 controller for a command, integrates ecodrive's own longitudinal dynamics with the powertrain limits, and imposes the
 resulting speed in the backend.
+
+The ego's camera reads the state of the next traffic light within ``camera_range_m`` (``CAMERA_RANGE_M`` by
+default) from the backend's ground truth (``Observation.perceived_signal``): the controller checks SPaT against
+it and falls back on it. A backend that fails (raises anything but a ``SimulationError``) fails the run with a
+``SimulationError`` naming the backend, the call, the time and the ego's position.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from ecodrive.atomic import write_json
-from ecodrive.control.observation import Neighbour, Observation, StopSignAhead
+from ecodrive.control.observation import (
+    Neighbour,
+    Observation,
+    PerceivedSignal,
+    SignalAhead,
+    StopSignAhead,
+)
 from ecodrive.control.supervisor import ControllerConfig, HighLevelController, MandatoryStop, ModeLogEntry
 from ecodrive.errors import SimulationError, UsageError
 from ecodrive.experiments.cases import Case
@@ -37,6 +50,12 @@ MAX_WAIT_FOR_ENTRY_S = 900.0
 """A run fails if the ego has not entered the network this long after its departure time [s]."""
 MAX_TRIP_S = 3600.0
 """A run fails if the ego has not finished this long after entering [s]."""
+CAMERA_RANGE_M = 80.0
+"""Range within which the ego's camera reads the state of the next traffic light. An assumption in the middle of
+the 60-100 m over which front cameras recognise traffic lights; with less, the SPaT fallback brakes earlier
+(it stays able to stop at a light out of view), it is not less safe [m]."""
+
+T = TypeVar("T")
 
 
 @dataclass
@@ -115,7 +134,8 @@ def _neighbour(o: OtherVehicle | None) -> Neighbour | None:
 
 class ObservationBuilder:
     """Turns the backend's ground truth into the controller's :class:`Observation`: the lead within sensor range,
-    its acceleration over the V2V channel (latency, loss), SPaT within V2I range, STOP signs from the map."""
+    its acceleration over the V2V channel (latency, loss), SPaT within V2I range (with its faults), the next
+    signal and STOP sign from the map, the next light's state within camera range."""
 
     def __init__(
         self,
@@ -124,11 +144,16 @@ class ObservationBuilder:
         channel: V2VChannel | None = None,
         spat_faults: SpatFaults | None = None,
         seed: int = 0,
+        camera_range_m: float = CAMERA_RANGE_M,
     ) -> None:
+        if not camera_range_m >= 0.0:
+            raise ValueError(f"camera_range_m must be >= 0, got {camera_range_m!r}")
         self.route = route
         self.params = params
         self.channel = channel or V2VChannel(V2VChannelParams(), seed=seed)
         self.spat_faults = spat_faults
+        self.camera_range_m = camera_range_m
+        """The camera reads the next light's state within this distance of its stop line [m]."""
         self._rng = np.random.default_rng(seed + 7919)
 
     def build(self, view: EgoView) -> Observation:
@@ -147,6 +172,11 @@ class ObservationBuilder:
             view.signals, view.t_s, params.spat_range_m, faults=self.spat_faults, rng=self._rng
         )
         nxt = route.next_speed_limit(view.s_m)
+        sig = route.next_signal(view.s_m)
+        seen = None
+        if view.signals and 0.0 <= view.signals[0].distance_m <= self.camera_range_m:
+            first = view.signals[0]
+            seen = PerceivedSignal(first.signal_id, first.state, first.distance_m)
         return Observation(
             next_speed_limit_mps=nxt[1] if nxt else None,
             next_speed_limit_distance_m=(nxt[0] - view.s_m) if nxt else math.inf,
@@ -169,6 +199,8 @@ class ObservationBuilder:
             right_follower=_neighbour(view.right_follower),
             lane_change_allowed_left=view.lane_index < n_lanes - 1,
             lane_change_allowed_right=view.lane_index > 0,
+            next_signal=SignalAhead(sig.id, sig.position_m - view.s_m) if sig is not None else None,
+            perceived_signal=seen,
         )
 
 
@@ -249,6 +281,19 @@ def _row(
     }
 
 
+def _backend_call(be: Backend, what: str, where: str, fn: Callable[..., T], *args: Any) -> T:
+    """``fn(*args)``; an exception other than ``SimulationError`` becomes one that names the backend and the
+    call."""
+    try:
+        return fn(*args)
+    except SimulationError:
+        raise
+    except Exception as exc:
+        raise SimulationError(
+            f"the {be.name} backend failed ({what}{where}): {type(exc).__name__}: {exc}"
+        ) from exc
+
+
 def run_case(
     scenario: Scenario,
     case: Case,
@@ -262,11 +307,14 @@ def run_case(
     v2v_channel: V2VChannelParams | None = None,
     spat_faults: SpatFaults | None = None,
     glosa: GlosaOptions | None = None,
+    camera_range_m: float = CAMERA_RANGE_M,
 ) -> RunResult:
     """Run one case on one scenario and return its trace and summary.
 
     ``glosa`` overrides the GLOSA options of a case that uses SUMO's GLOSA device; ``v2v_channel`` and
-    ``spat_faults`` set the V2X channel's latency, loss and SPaT faults (default: 100 ms latency, no loss).
+    ``spat_faults`` set the V2X channel's latency, loss and SPaT faults (default: 100 ms latency, no loss);
+    ``camera_range_m`` the range of the camera that reads the next light. Raises ``SimulationError`` when the
+    backend fails (whatever it raises) or the run cannot complete.
     """
     if glosa is not None and case.glosa is None:
         raise UsageError(f"case {case.name!r} does not use SUMO's GLOSA device")
@@ -299,21 +347,22 @@ def run_case(
     params = controller_params(scenario, vehicle, dt)
     fuel: FuelModel = get_fuel_model(fuel_model, vehicle)
     controller: HighLevelController | None = None
+    channel = V2VChannel(v2v_channel or V2VChannelParams(), seed=run_seed)
     observer = ObservationBuilder(
-        route,
-        params,
-        V2VChannel(v2v_channel or V2VChannelParams(), seed=run_seed),
-        spat_faults,
-        seed=run_seed,
+        route, params, channel, spat_faults, seed=run_seed, camera_range_m=camera_range_m
     )
     trace = Trace()
     collisions: set[tuple[str, str]] = set()
-    be.start(spec)
+    spat_untrusted_steps = 0
+    where = ""
+    failed = True
     try:
+        _backend_call(be, "start", "", be.start, spec)
         a_prev = 0.0
         t_enter: float | None = None
         while True:
-            view = be.read()
+            view = _backend_call(be, "read", where, be.read)
+            where = f" after t = {view.t_s:.1f} s, s = {view.s_m:.1f} m"
             for collider, victim, _kind in view.collisions:
                 collisions.add((collider, victim))
             if view.arrived:
@@ -323,7 +372,7 @@ def run_case(
                     raise SimulationError(
                         f"the ego could not enter the network within {MAX_WAIT_FOR_ENTRY_S:g} s"
                     )
-                be.advance()
+                _backend_call(be, "advance", where, be.advance)
                 continue
             if t_enter is None:
                 t_enter = view.t_s
@@ -343,13 +392,15 @@ def run_case(
                 obs = observer.build(view)
                 cmd = controller.step(obs)
                 _, v_new, a = dynamics.step(vehicle, view.s_m, view.speed_mps, cmd.accel_mps2, grade, dt)
-                be.apply(EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction))
+                control = EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction)
+                _backend_call(be, "apply", where, be.apply, control)
                 mode = cmd.mode
                 v_ref = cmd.info.get("v_ref_mps", math.nan)
                 override = bool(cmd.info.get("safety_override", 0.0))
+                spat_untrusted_steps += int(cmd.info.get("spat_untrusted", 0.0) > 0.0)
                 v_mid = 0.5 * (view.speed_mps + v_new)
             else:
-                be.apply(None)
+                _backend_call(be, "apply", where, be.apply, None)
                 a = view.accel_mps2
                 mode = "sumo-driver"
                 v_ref = math.nan
@@ -357,10 +408,18 @@ def run_case(
             rate = float(fuel.rate_g_s(v_mid, a, grade))
             trace.append(_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
             a_prev = a
-            be.advance()
-        departures = be.departures()
+            _backend_call(be, "advance", where, be.advance)
+        departures = _backend_call(be, "departures", where, be.departures)
+        failed = False
     finally:
-        be.close()
+        if failed:
+            # the run's own error is the one to report, not a failure to close a backend that already broke
+            with contextlib.suppress(Exception):
+                be.close()
+        else:
+            _backend_call(be, "close", where, be.close)
+    if len(trace) == 0:
+        raise SimulationError("the run recorded no step: the ego never drove in the network")
     summary = summarise(
         trace=trace.to_pandas(),
         route=route,
@@ -378,6 +437,9 @@ def run_case(
     summary["fuel_model"] = fuel.name
     log = list(controller.log) if controller is not None else []
     summary["mode_changes"] = len(log)
+    summary["spat_untrusted_time_s"] = round(spat_untrusted_steps * dt, 3)
+    summary["v2v_messages_sent"] = channel.sent_count
+    summary["v2v_messages_lost"] = channel.lost_count
     if spec.glosa is not None:
         summary["glosa_range_m"] = spec.glosa.range_m
         summary["glosa_min_speed_mps"] = spec.glosa.min_speed_mps

@@ -27,19 +27,18 @@ SOAK_SHORT: list[FaultRun] = plan_soak_runs(
 """The soak's corners: 300 and 1,200 veh/h, no and half erratic drivers, two cases each (8 runs)."""
 HARD_FAULTS: list[FaultRun] = [
     FaultRun(case, get_condition(cond), 2, ARLINGTON, "sumo")
-    for case, cond in (
-        ("eco-cacc-lc", "v2x-down"),
-        ("cacc", "v2v-latency-1.0-stale"),
-        ("acc", "spat-shift+10"),
-    )
+    for case, cond in (("eco-cacc-lc", "v2x-down"), ("acc", "spat-shift+10"))
 ]
-"""No V2X at all; 1 s old V2V accelerations; SPaT announcing greens 10 s early."""
+"""No V2X at all; SPaT announcing greens 10 s early (1 s old V2V accelerations: tests/reliability/test_v2v_faults.py
+and the fault matrix)."""
 
 
 @pytest.fixture(scope="module")
 def rows() -> dict[str, list[dict[str, Any]]]:
-    out = run_tasks([*SOAK_SHORT, *HARD_FAULTS], workers=2)
-    return {"soak": out[: len(SOAK_SHORT)], "faults": out[len(SOAK_SHORT) :]}
+    # the busiest runs first, so that the two workers finish together
+    tasks = sorted([*SOAK_SHORT, *HARD_FAULTS], key=lambda t: -(t.demand_veh_per_hour or 600.0))
+    out = dict(zip((id(t) for t in tasks), run_tasks(tasks, workers=2), strict=True))
+    return {"soak": [out[id(t)] for t in SOAK_SHORT], "faults": [out[id(t)] for t in HARD_FAULTS]}
 
 
 def _assert_clean(rows: list[dict[str, Any]]) -> None:

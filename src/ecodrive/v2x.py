@@ -158,13 +158,6 @@ class SpatFaults:
         if not math.isfinite(self.time_shift_s):
             raise ValueError(f"time_shift_s must be a finite number, got {self.time_shift_s!r}")
 
-    @property
-    def any(self) -> bool:
-        """Whether any fault is set."""
-        return bool(
-            self.loss_probability or self.staleness_s or self.wrong_state_probability or self.time_shift_s
-        )
-
 
 _OTHER_STATES: dict[SignalState, tuple[SignalState, SignalState]] = {
     "G": ("Y", "R"),

@@ -7,6 +7,7 @@ an argument), 130 interrupted. Errors are printed on one line, without a traceba
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -75,14 +76,8 @@ def _cmd_eco_cruise(args: argparse.Namespace) -> int:
 
     route = Route.from_scenario(sc)
     vehicle = vehicle_from_spec(sc.vehicle.preset, dict(sc.vehicle.model_extra or {}))
-    c = sc.controller
-    cfg = DPConfig(
-        ds_m=args.ds or c.ds_m,
-        dv_mps=args.dv or c.dv_mps,
-        time_weight_g_per_s=c.time_weight_g_per_s,
-        comfort_accel_mps2=c.comfort_accel_mps2,
-        comfort_decel_mps2=c.comfort_decel_mps2,
-    )
+    cfg = DPConfig.from_controller_spec(sc.controller)
+    cfg = dataclasses.replace(cfg, ds_m=args.ds or cfg.ds_m, dv_mps=args.dv or cfg.dv_mps)
     profile = solve_eco_cruise(route, vehicle, get_fuel_model(fuel_name, vehicle), cfg, stop_at_signals=True)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

@@ -95,15 +95,8 @@ def eco_cruise_profile(
     """The Eco-Cruise DP profile for a scenario (stops at STOP signs; at signals too for the paper's case 1)."""
     from ecodrive.optimize import DPConfig, solve_eco_cruise
 
-    c = scenario.controller
-    cfg = DPConfig(
-        ds_m=c.ds_m,
-        dv_mps=c.dv_mps,
-        time_weight_g_per_s=c.time_weight_g_per_s,
-        comfort_accel_mps2=c.comfort_accel_mps2,
-        comfort_decel_mps2=c.comfort_decel_mps2,
-    )
-    fuel = get_fuel_model(c.fuel_model, vehicle)
+    cfg = DPConfig.from_controller_spec(scenario.controller)
+    fuel = get_fuel_model(scenario.controller.fuel_model, vehicle)
     return solve_eco_cruise(
         route,
         vehicle,

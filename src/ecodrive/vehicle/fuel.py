@@ -11,6 +11,7 @@ rate. Idle is also the floor of the rate at any operating point (the engine neve
 
 from __future__ import annotations
 
+import abc
 import math
 from typing import Any, Protocol
 
@@ -126,7 +127,7 @@ class FuelModel(Protocol):
         ...
 
 
-class _JitFuelModel:
+class _JitFuelModel(abc.ABC):
     name = "base"
     _fn: Any = None
     _array_fn: Any = None
@@ -138,8 +139,9 @@ class _JitFuelModel:
     def jit_rate(self) -> Any:
         return type(self)._fn
 
+    @abc.abstractmethod
     def jit_params(self) -> np.ndarray:
-        raise NotImplementedError
+        """Parameter vector of :attr:`jit_rate` (each model lays out its own after the shared base block)."""
 
     def rate_g_s(self, speed_mps: ArrayLike, accel_mps2: ArrayLike, grade_rad: ArrayLike = 0.0) -> np.ndarray:
         v, a, g = np.broadcast_arrays(

@@ -40,16 +40,17 @@ def test_a_one_second_old_message_reaches_the_controller_with_its_age() -> None:
 
 @pytest.mark.parametrize("mode_name", list(MODES))
 def test_an_acceleration_older_than_the_limit_counts_as_missing(mode_name: str) -> None:
-    """The same approach with a stale +1.5 m/s^2 (1 s old) and with no V2V at all gives the same commands; a
-    fresh one changes them."""
+    """The same gentle approach with a stale +1.5 m/s^2 (1 s old) and with no V2V at all gives the same
+    commands; a fresh one changes them (the approach is gentle so that no command saturates at the comfort
+    deceleration, where a lead's acceleration could not change it)."""
     assert CaccParams().max_v2v_age_s < 1.0
 
     def commands(accel: float | None, age_s: float) -> list[float]:
         mode = MODES[mode_name]()
         out = []
         for k in range(60):
-            t, gap = 0.1 * k, 25.0 - 0.2 * k
-            lead = LeadVehicle("lead", gap, 18.0, accel, age_s)
+            t, gap = 0.1 * k, 25.0 - 0.05 * k
+            lead = LeadVehicle("lead", gap, 19.5, accel, age_s)
             out.append(mode.update(observation(20.0, lead, t_s=t)).accel_mps2)
         return out
 

@@ -94,6 +94,44 @@ def test_eco_cacc_copies_the_perturbation_less_than_it_receives() -> None:
     assert ego_swing < 0.5 * lead_swing
 
 
+def test_eco_cacc_rides_through_an_erratic_lead_inside_its_corridor() -> None:
+    """Behind the +-1.5 m/s sinusoid lead (+-1.9 m/s^2) the gap never leaves the corridor, the ego's
+    acceleration stays gentle, and it spends less fuel than ACC (which regulates a single gap) on the same trip."""
+    mode = EcoCaccMode(CONTROLLER, VEHICLE)
+    run = follow(mode, "sinusoid", t_end_s=60.0)
+    ego = run["ego"]
+    gaps = ego.gap_m[~np.isnan(ego.gap_m)]
+    assert gaps.min() > mode.near_gap_m(EGO_SPEED_MPS + 1.5)
+    assert gaps.max() < mode.far_gap_m(EGO_SPEED_MPS - 1.5)
+    lead_peak = float(np.nanmax(np.abs(run["lead"].accel_mps2)))
+    assert ego.accel_rms_mps2() < 0.2
+    assert np.nanmax(np.abs(ego.accel_mps2)) < 0.35 * lead_peak
+    acc = follow(MODES["acc"](), "sinusoid", t_end_s=60.0)["ego"]
+    assert ego.distance_m == pytest.approx(acc.distance_m, rel=0.01)
+    assert ego.fuel_g() < 0.8 * acc.fuel_g()
+
+
+def test_eco_cacc_answers_a_sustained_braking_from_the_corridor_middle() -> None:
+    """A lead braking at 2 m/s^2 to a stop, the ego starting in the corridor's middle: the ego brakes within
+    1.5 s of the lead and stops behind it without the safety layer."""
+    mode = EcoCaccMode(CONTROLLER, VEHICLE)
+    run = follow(mode, "stop_and_go", t_end_s=25.0)
+    ego = run["ego"]
+    assert ego.gap_m[0] == pytest.approx(mode.desired_gap_m(EGO_SPEED_MPS), abs=0.01)
+    k_brake = int(np.argmax(ego.accel_mps2 < -0.5))
+    assert 0.1 * k_brake < 5.0 + 1.5  # the lead starts braking at t = 5 s
+    assert not ego.overridden.any()
+    assert ego.min_gap_m > 2.5
+
+
+def test_eco_cacc_corridor_must_not_be_empty() -> None:
+    from ecodrive.modes.cacc import CaccParams
+    from ecodrive.modes.eco_cacc import EcoCaccParams
+
+    with pytest.raises(ValueError, match="corridor"):
+        EcoCaccParams(cacc=CaccParams(time_gap_s=2.0), far_time_gap_s=1.5)
+
+
 def test_low_pass_filter_gain_matches_butterworth() -> None:
     for order, expected in ((1, 1 / math.sqrt(1 + 2.0**2)), (2, 1 / math.sqrt(1 + 2.0**4))):
         f = LowPassFilter(0.1, 0.1, order)

@@ -46,6 +46,7 @@ from ecodrive.errors import ScenarioError, UsageError
 from ecodrive.experiments.executors import run_dask, run_local
 from ecodrive.experiments.runlog import RunLog, one_line
 from ecodrive.experiments.stats import DEFAULT_REFERENCE, EXTRA_PAIRS, KEY_COLUMNS
+from ecodrive.provenance import code_fingerprint
 
 if TYPE_CHECKING:  # the scenario models (pydantic) load when a sweep starts: the CLI's parser stays light
     from ecodrive.scenario import Scenario
@@ -333,6 +334,8 @@ class RunTask:
     """The scenario at the run's levels."""
     backend: Backend
     """Simulation backend."""
+    code_fingerprint: str | None = None
+    """The sweep's :func:`ecodrive.provenance.code_fingerprint`: a worker running other code refuses the run."""
 
 
 @dataclass(frozen=True)
@@ -373,6 +376,16 @@ def run_task(task: RunTask) -> RunOutcome:
     Imports the runner (and so libsumo) here, in the worker process.
     """
     t0 = time.perf_counter()
+    worker_code = code_fingerprint()
+    if task.code_fingerprint is not None and task.code_fingerprint != worker_code:
+        return RunOutcome(
+            task.key,
+            "failed",
+            f"ecodrive's code in this worker ({worker_code}) is not the sweep's ({task.code_fingerprint}): "
+            "it changed since the sweep started, or the worker has another version installed",
+            {},
+            time.perf_counter() - t0,
+        )
     try:
         from ecodrive.experiments.cases import get_case
         from ecodrive.sim.runner import run_case
@@ -406,7 +419,7 @@ def plan_runs(spec: SweepSpec) -> list[RunTask]:
                 )
             except ScenarioError as exc:
                 raise UsageError(f"{key.label()}: the varied scenario is invalid: {exc}") from None
-        tasks.append(RunTask(key, scenarios[levels], spec.backend))
+        tasks.append(RunTask(key, scenarios[levels], spec.backend, code_fingerprint()))
     return tasks
 
 
@@ -450,7 +463,8 @@ class SweepResult:
 
 
 def _check_invariants(out_dir: Path, spec: SweepSpec) -> None:
-    """Refuse to resume a folder that holds a sweep of another scenario, backend or cross-traffic rule."""
+    """Refuse to resume a folder that holds a sweep of another scenario, backend, cross-traffic rule or version
+    of ecodrive's code (runs of different code are not comparable)."""
     from ecodrive.atomic import write_json
 
     meta = {
@@ -458,6 +472,7 @@ def _check_invariants(out_dir: Path, spec: SweepSpec) -> None:
         "scenario_fingerprint": spec.scenario.fingerprint(),
         "backend": spec.backend,
         "scale_cross_traffic": spec.scale_cross_traffic,
+        "code_fingerprint": code_fingerprint(),
     }
     path = out_dir / SWEEP_JSON
     if path.is_file():
@@ -469,7 +484,14 @@ def _check_invariants(out_dir: Path, spec: SweepSpec) -> None:
             changed = [k for k in meta if k in old and old[k] != meta[k]]
             if changed:
                 what = ", ".join(f"{k} {old[k]!r} -> {meta[k]!r}" for k in changed)
-                raise UsageError(f"{out_dir} holds a sweep with another {what}: use another --out folder")
+                why = (
+                    " (runs of another version of ecodrive's code are not comparable)"
+                    if "code_fingerprint" in changed
+                    else ""
+                )
+                raise UsageError(
+                    f"{out_dir} holds a sweep with another {what}{why}: use another --out folder"
+                )
     write_json(path, meta)
 
 

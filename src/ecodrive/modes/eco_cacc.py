@@ -1,25 +1,37 @@
-"""Eco-CACC: CACC that absorbs the lead's high-frequency speed perturbations instead of copying them.
+"""Eco-CACC: car following that rides through the lead's speed fluctuations at its mean speed, inside a
+corridor of safe gaps, instead of copying them.
 
-The paper's Eco-CACC "was modeled with a filter to attenuate the acceleration of the lead vehicle" (sec. 5)
-and follows an erratic leader "without responding to its high frequency accelerations". Two changes to the
-CACC law ``a = k_gap e + k_speed (v_lead - v) + k_ff a_lead`` do that:
+The paper's Eco-CACC "was modeled with a filter to attenuate the acceleration of the lead vehicle" (sec. 5) and
+follows an erratic leader "without responding to its high frequency accelerations" (sec. 3.4). Eco-CACC does it
+with a spacing corridor that V2V makes safe:
 
-- the feed-forward uses the lead's V2V acceleration through a low-pass Butterworth filter (cut-off
-  ``cutoff_hz``);
-- a spacing band: the feedback ``k_gap e + k_speed dv = k_gap (e + T dv)``, with ``T = k_speed / k_gap``, acts
-  on the gap error predicted ``T`` seconds ahead; Eco-CACC applies it through a dead zone of half-width
-  ``band`` on that predicted error, i.e. ``k_gap dz(e + T dv, band)`` with ``dz(x, b) = sign(x) max(|x| - b,
-  0)``.
+- the corridor spans the gaps between CACC's (``near(v) = d0 + h v``, the CACC time gap ``h`` with V2V) and a
+  loose ACC-like gap (``far(v) = d0_acc + h_far v``, ``h_far`` = 2.0 s);
+- inside it the gap is not regulated: the ego tracks the lead's speed through a low-pass filter (cut-off
+  ``cutoff_hz``, the lead's filtered acceleration integrated), with a weak pull towards the corridor's middle::
 
-While the predicted gap stays within ``band`` of the desired gap the ego only follows the lead's filtered
-(slow) acceleration and otherwise holds its speed; beyond the band it is regulated as in CACC, continuously at
-the band's edge. A perturbation of amplitude A [m/s] at angular frequency w moves the gap by A / w, so the
-predicted error swings by A sqrt(1 / w^2 + T^2): 2.3 m for +-1.5 m/s at 0.2 Hz, inside the 2.5 m band at 20
-m/s. A sustained braking of the lead leaves the band within about a second (once dv reaches band / T), so the
-ego brakes nearly as early as CACC.
+      a_in = k_v (lowpass(v_lead) - v) + k_c (gap - (near + far) / 2)
+
+- at the near edge the CACC law (gap error to ``near``, relative speed, feed-forward of the lead's *filtered* V2V
+  acceleration) adds its braking, at the far edge the ACC law (gap error to ``far``) adds its closing in; each
+  is zero on the corridor's side of its edge, so the command is continuous::
+
+      a = a_in + min(0, cacc(gap - near) + k_ff lowpass(a_lead)) + max(0, acc(gap - far))
+
+  where ``cacc(e) = k_gap e + k_speed dv`` is also evaluated on the gap expected ``preview_s`` ahead (the lead
+  keeping its filtered deceleration) and the lower of the two is used: a sustained braking is answered early.
+
+A lead oscillating by A [m/s] at angular frequency w moves the gap by only A / w (1.2 m for +-1.5 m/s at a 5 s
+period), far less than the corridor's width (0.9 s x v, 18 m at 20 m/s): the ego holds the lead's mean speed and
+spends no fuel on the oscillation. A sustained braking of the lead closes the gap at the near edge within a few
+seconds and the CACC law brakes from there, as early as CACC would once the predicted gap error
+``gap - near + (k_speed / k_gap) dv`` turns negative. Related designs: speed tracking of the lead's average
+speed inside a gap band ("PI with saturation", Stern et al. 2018, Transp. Res. C 89), and the spacing bounds of
+MPC eco-following (e.g. Kamal et al. 2013, IEEE T-ITS 14(2)).
 
 Filtering must not slow the reaction to a real stop: when the raw time to collision (gap over closing speed)
-falls below ``guard_ttc_s``, the plain CACC law takes over whenever it brakes harder.
+falls below ``guard_ttc_s``, the plain CACC law (raw V2V acceleration, gap error to ``near``) takes over whenever
+it brakes harder. Without V2V the cooperation weight ramps the near edge and the gains to the ACC's, as in CACC.
 """
 
 from __future__ import annotations
@@ -28,6 +40,7 @@ import math
 from dataclasses import dataclass, field
 
 from ecodrive.control.observation import LeadVehicle, Observation
+from ecodrive.modes.acc import desired_gap_m, follow_accel_mps2
 from ecodrive.modes.base import ControllerParams, SpeedReference
 from ecodrive.modes.cacc import CaccMode, CaccParams
 from ecodrive.vehicle.params import VehicleParams
@@ -85,37 +98,38 @@ class LowPassFilter:
         return y
 
 
-def dead_zone(x: float, band: float) -> float:
-    """sign(x) max(|x| - band, 0): zero inside the band, continuous at its edges."""
-    if x > band:
-        return x - band
-    if x < -band:
-        return x + band
-    return 0.0
-
-
 @dataclass(frozen=True)
 class EcoCaccParams:
-    """Eco-CACC: the CACC it builds on, the lead-acceleration filter and the spacing band."""
+    """Eco-CACC: the CACC it builds on, the filters and the spacing corridor."""
 
     cacc: CaccParams = field(default_factory=lambda: CaccParams(time_gap_s=1.1))
-    """Gains and V2V fallback as CACC, at the top of the CACC time-gap range (1.1 s): the filtered
-    feed-forward lags a sustained braking by 1 / (2 pi f_c) = 1.6 s, and behind a lead braking at the comfort
-    limit the lost gap cannot be won back within that limit; the extra 0.2 s pays for it (with 0.9 s the
-    safety layer has to brake harder at the end of a -2 m/s^2 stop from 20 m/s)."""
+    """Gains, near-edge time gap and V2V fallback as CACC, at the top of the CACC time-gap range (1.1 s): the
+    filtered feed-forward lags a sustained braking by 1 / (2 pi f_c) = 1.6 s, and behind a lead braking at the
+    comfort limit the lost gap cannot be won back within that limit; the extra 0.2 s pays for it."""
+    far_time_gap_s: float = 2.0
+    """Time gap of the corridor's far edge (with ACC's standstill gap): drivers choose ACC time gaps of 1.1-2.2 s
+    (Nowakowski et al. 2010); 2.0 s stays inside that range, so a gap anywhere in the corridor is one drivers
+    accept, and leaves a corridor 0.9 s wide [s]."""
     cutoff_hz: float = 0.1
-    """Cut-off of the lead-acceleration filter: the oscillations of an erratic lead have periods of 2-10 s
-    (0.1-0.5 Hz); slower changes pass. First order: -3 dB at 0.1 Hz, a 0.2 Hz perturbation x0.45, 0.5 Hz x0.2
-    [Hz]."""
+    """Cut-off of the low-pass filters on the lead's speed and V2V acceleration: the oscillations of an erratic
+    lead have periods of 2-10 s (0.1-0.5 Hz); slower changes pass. First order: -3 dB at 0.1 Hz, a 0.2 Hz
+    perturbation x0.45, 0.5 Hz x0.2 [Hz]."""
     filter_order: int = 1
-    """Order of the Butterworth filter (1 or 2). Order 2 attenuates more above the cut-off but lags a
-    sustained change by sqrt(2) / (2 pi f_c) = 2.25 s instead of 1.6 s [-]."""
-    band_standstill_m: float = 0.5
-    """Half-width of the spacing band at standstill: 0.5 m keeps the stopped gap (d0 = 3 m) above the safety
-    layer's 2 m margin [m]."""
-    band_time_gap_s: float = 0.1
-    """Growth of the band's half-width with speed: 0.5 m + 0.1 s x 20 m/s = 2.5 m at 20 m/s, just enough for a
-    +-1.5 m/s perturbation at 0.2 Hz (predicted-gap swing 2.3 m) [s]."""
+    """Order of the Butterworth filter on the lead's acceleration (1 or 2). Order 2 attenuates more above the
+    cut-off but lags a sustained change by sqrt(2) / (2 pi f_c) = 2.25 s instead of 1.6 s [-]."""
+    speed_gain_per_s: float = 0.1
+    """k_v inside the corridor, towards the lead's filtered speed: a 10 s time constant, slower than the
+    oscillations it ignores and about the cut-off's (1 / (2 pi 0.1 Hz) = 1.6 s) order of magnitude slower, so
+    the speed error of a lead changing speed for good is removed within about 20 s [1/s]."""
+    centre_gain_per_s2: float = 0.02
+    """k_c inside the corridor, towards its middle: with k_v it makes a slow, damped spacing loop (natural
+    period 44 s, damping 0.35) that keeps the ego off the edges on average without reacting to oscillations
+    [1/s^2]."""
+    preview_s: float = 3.0
+    """Preview of the near edge: the CACC law also acts on the gap expected this far ahead if the lead keeps
+    its filtered deceleration and the ego its speed, so that a lead braking for good is answered within about
+    a second even from the corridor's middle (a lead braking at 2 m/s^2 from 20 m/s is then followed to a stop
+    without the safety layer); 3 s is the time gap plus the filter's lag, about [s]."""
     guard_ttc_s: float = 4.0
     """Below this raw time to collision the plain CACC law takes over when it brakes harder: 4 s is the usual
     critical-TTC threshold of collision warning studies (van der Horst & Hogema 1993) [s]."""
@@ -123,15 +137,22 @@ class EcoCaccParams:
     def __post_init__(self) -> None:
         if self.filter_order not in (1, 2):
             raise ValueError(f"filter_order must be 1 or 2, got {self.filter_order!r}")
-        if not self.cutoff_hz > 0:
-            raise ValueError(f"cutoff_hz must be positive, got {self.cutoff_hz!r}")
-        for name in ("band_standstill_m", "band_time_gap_s", "guard_ttc_s"):
+        for name in ("cutoff_hz", "far_time_gap_s", "speed_gain_per_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("centre_gain_per_s2", "guard_ttc_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.far_time_gap_s <= self.cacc.time_gap_s:
+            raise ValueError(
+                f"far_time_gap_s ({self.far_time_gap_s:g} s) must exceed the CACC time gap "
+                f"({self.cacc.time_gap_s:g} s): the corridor would be empty"
+            )
 
 
 class EcoCaccMode(CaccMode):
-    """CACC with a low-pass-filtered feed-forward and a spacing band (same fallback to ACC without V2V)."""
+    """Eco-CACC: free inside a corridor of safe gaps (the lead's filtered speed), CACC at its near edge, ACC at
+    its far edge (same fallback to ACC without V2V as CACC)."""
 
     name = "eco-cacc"
 
@@ -144,29 +165,46 @@ class EcoCaccMode(CaccMode):
     ) -> None:
         self.eco = params if params is not None else EcoCaccParams()
         super().__init__(controller, vehicle, self.eco.cacc, reference)
-        self._accel_filter = LowPassFilter(
-            self.eco.cutoff_hz, controller.control_period_s, self.eco.filter_order
-        )
+        dt = controller.control_period_s
+        self._accel_filter = LowPassFilter(self.eco.cutoff_hz, dt, self.eco.filter_order)
+        self._speed_filter = LowPassFilter(self.eco.cutoff_hz, dt, 1)
         self._prev_lead: tuple[float, float] | None = None
 
     def reset(self) -> None:
-        """Forget the lead, its filter and the cooperation weight."""
+        """Forget the lead, its filters and the cooperation weight."""
         super().reset()
         self._accel_filter.initialised = False
+        self._speed_filter.initialised = False
         self._prev_lead = None
 
     def _new_lead(self, obs: Observation, lead: LeadVehicle) -> None:
         self._accel_filter.reset(lead.accel_mps2 if lead.accel_mps2 is not None else 0.0)
+        self._speed_filter.reset(lead.speed_mps)
         self._prev_lead = None
 
-    def band_m(self, speed_mps: float) -> float:
-        """Half-width of the spacing band at a speed [m]."""
-        return self.eco.band_standstill_m + self.eco.band_time_gap_s * max(0.0, speed_mps)
+    def near_gap_m(self, speed_mps: float) -> float:
+        """The corridor's near edge, CACC's gap at the current cooperation weight [m]."""
+        return CaccMode.desired_gap_m(self, speed_mps)
+
+    def far_gap_m(self, speed_mps: float) -> float:
+        """The corridor's far edge [m]."""
+        h, *_ = self.blended()
+        acc = self.params.acc
+        return desired_gap_m(speed_mps, max(h, self.eco.far_time_gap_s), acc.standstill_gap_m)
+
+    def desired_gap_m(self, speed_mps: float) -> float:
+        """The gap held behind a lead at a constant speed: the corridor's middle [m]."""
+        return 0.5 * (self.near_gap_m(speed_mps) + self.far_gap_m(speed_mps))
 
     @property
     def filtered_lead_accel_mps2(self) -> float:
         """The lead's acceleration after the low-pass filter [m/s^2]."""
         return self._accel_filter.value
+
+    @property
+    def filtered_lead_speed_mps(self) -> float:
+        """The lead's speed after the low-pass filter [m/s]."""
+        return self._speed_filter.value
 
     def _filter_lead_accel(self, obs: Observation, lead: LeadVehicle, a_lead_mps2: float | None) -> float:
         """Feed the filter: the V2V acceleration, else the finite difference of the sensed speed (keeps its
@@ -182,11 +220,32 @@ class EcoCaccMode(CaccMode):
 
     def _follow_accel_mps2(self, obs: Observation, lead: LeadVehicle, a_lead_mps2: float | None) -> float:
         a_filtered = self._filter_lead_accel(obs, lead, a_lead_mps2)
-        _, _, k_gap, *_ = self.blended()
-        feedback = self.feedback_accel_mps2(obs, lead)
-        eco = dead_zone(feedback, k_gap * self.band_m(obs.speed_mps))
-        eco += self.feedforward_accel_mps2(None if a_lead_mps2 is None else a_filtered)
-        closing_mps = obs.speed_mps - lead.speed_mps
-        if closing_mps > 0.0 and lead.gap_m < self.eco.guard_ttc_s * closing_mps:
-            return min(eco, feedback + self.feedforward_accel_mps2(a_lead_mps2))
-        return eco
+        if not self._speed_filter.initialised:
+            self._speed_filter.reset(lead.speed_mps)
+        v_lead_filtered = self._speed_filter.update(lead.speed_mps)
+        _, _, k_gap, k_speed, k_closing = self.blended()
+        acc, eco = self.params.acc, self.eco
+        v = obs.speed_mps
+        near, far = self.near_gap_m(v), self.far_gap_m(v)
+        dv = lead.speed_mps - v
+        a = eco.speed_gain_per_s * (v_lead_filtered - v) + eco.centre_gain_per_s2 * (
+            lead.gap_m - 0.5 * (near + far)
+        )
+        ff_filtered = self.feedforward_accel_mps2(None if a_lead_mps2 is None else a_filtered)
+        a_near = follow_accel_mps2(lead.gap_m - near, dv, k_gap, k_speed, k_closing)
+        # the gap a few seconds ahead if the lead keeps its filtered acceleration and the ego its speed
+        t_p = eco.preview_s
+        a_lead_slow = a_filtered if a_lead_mps2 is not None else 0.0
+        gap_ahead = lead.gap_m + dv * t_p + 0.5 * min(0.0, a_lead_slow) * t_p * t_p
+        a_preview = follow_accel_mps2(gap_ahead - near, dv, k_gap, k_speed, k_closing)
+        a += min(0.0, min(a_near, a_preview) + ff_filtered)
+        a += max(
+            0.0,
+            follow_accel_mps2(
+                lead.gap_m - far, dv, acc.gap_gain_per_s2, acc.speed_gain_per_s, acc.closing_speed_gain_per_s
+            ),
+        )
+        closing_mps = -dv
+        if closing_mps > 0.0 and lead.gap_m < eco.guard_ttc_s * closing_mps:
+            return min(a, a_near + self.feedforward_accel_mps2(a_lead_mps2))
+        return a

@@ -132,6 +132,30 @@ def test_eco_cacc_corridor_must_not_be_empty() -> None:
         EcoCaccParams(cacc=CaccParams(time_gap_s=2.0), far_time_gap_s=1.5)
 
 
+def test_cacc_feedforward_lag_filters_the_v2v_acceleration_with_its_time_constant() -> None:
+    """With ``feedforward_lag_s`` = h the fed-forward acceleration follows a step of the lead's acceleration
+    with time constant h (the 1 / (1 + h s) of Naus et al.); with the default 0 it is the raw value at once."""
+    from ecodrive.modes.cacc import CaccParams
+
+    def feedforward(params: CaccParams) -> list[float]:
+        with_a, without = CaccMode(CONTROLLER, VEHICLE, params), CaccMode(CONTROLLER, VEHICLE, params)
+        out = []
+        for k in range(40):
+            t, a = 0.1 * k, (1.0 if k >= 10 else 0.0)
+            gap = 21.0  # CACC's desired gap at 20 m/s: the feedback is the same in both
+            rec = with_a.update(observation(20.0, LeadVehicle("lead", gap, 20.0, a, 0.1), t_s=t))
+            ref = without.update(observation(20.0, LeadVehicle("lead", gap, 20.0, 0.0, 0.1), t_s=t))
+            out.append((rec.accel_mps2 - ref.accel_mps2) / params.feedforward_gain)
+        return out
+
+    raw = feedforward(CaccParams())
+    assert raw[10] == pytest.approx(1.0) and raw[9] == pytest.approx(0.0)
+    lagged = feedforward(CaccParams(feedforward_lag_s=0.9, feedforward_gain=1.0))
+    assert lagged[10] < 0.15  # one period after the step: dt / (h + dt) = 0.1
+    assert lagged[19] == pytest.approx(1.0 - math.exp(-1.0), abs=0.04)  # after one time constant
+    assert lagged[39] > 0.95
+
+
 def test_low_pass_filter_gain_matches_butterworth() -> None:
     for order, expected in ((1, 1 / math.sqrt(1 + 2.0**2)), (2, 1 / math.sqrt(1 + 2.0**4))):
         f = LowPassFilter(0.1, 0.1, order)

@@ -43,8 +43,9 @@ REDUCTION_QUANTITIES: dict[str, str] = {
 """Paired reductions [%] and the metric each is computed from."""
 DEFAULT_REFERENCE = "acc"
 """Reference case of the reductions: the paper's case 3 (Table 1 reports reductions with respect to it)."""
-EXTRA_PAIRS: tuple[tuple[str, str], ...] = (("v2i", "eco-cruise"),)
-"""Further (case, reference) pairs: the paper's case 2 against case 1 (the benefit of V2I without traffic)."""
+EXTRA_PAIRS: tuple[tuple[str, str], ...] = (("v2i", "eco-cruise"), ("eco-cacc", "cacc"))
+"""Further (case, reference) pairs: the paper's case 2 against case 1 (the benefit of V2I without traffic) and
+case 5 against case 4 (the benefit of filtering the lead's acceleration, the paper's last comparison)."""
 CONFIDENCE = 0.95
 """Two-sided confidence level of the intervals."""
 STATS_COLUMNS: tuple[str, ...] = (

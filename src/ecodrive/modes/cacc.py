@@ -63,6 +63,11 @@ class CaccParams:
     is the lead's realised acceleration over the period before sending) and the command is held over one
     period: with k_ff = 1, |G(jw)| then peaks at 1.15 near 0.7 Hz (accelerations amplified along a platoon);
     0.8 keeps |G| <= 1 at every frequency for h = 0.9-1.1 s (see the module docstring) [-]."""
+    feedforward_lag_s: float = 0.0
+    """Time constant of a first-order filter on the fed-forward V2V acceleration. 0 (the default) is the paper's
+    CACC, which "used the lead vehicle acceleration without filtering it" (sec. 5); setting it to the time gap
+    gives the feed-forward filter 1 / (1 + h s) of the string-stable CACC of Naus et al. (2010) and Ploeg et al.
+    (2011), an alternative kept for comparison (use it with ``feedforward_gain = 1``) [s]."""
     cruise_gain_per_s: float = 0.4
     """k_cruise of the speed-control regime (as ACC) [1/s]."""
     max_v2v_age_s: float = 0.5
@@ -84,6 +89,7 @@ class CaccParams:
             "speed_gain_per_s",
             "closing_speed_gain_per_s",
             "feedforward_gain",
+            "feedforward_lag_s",
             "fallback_ramp_s",
             "recovery_ramp_s",
         ):
@@ -118,6 +124,8 @@ class CaccMode:
         self._last_t_s: float | None = None
         self._lead_id: str | None = None
         self._grace_until_s = -math.inf
+        self._ff_state: float | None = None
+        self._ff_lead_id: str | None = None
 
     @property
     def cooperation_weight(self) -> float:
@@ -130,6 +138,7 @@ class CaccMode:
         self._last_t_s = None
         self._lead_id = None
         self._grace_until_s = -math.inf
+        self._ff_state = None
 
     def _new_lead(self, obs: Observation, lead: LeadVehicle) -> None:
         """Called when the lead changes (or appears first); subclasses reset their per-lead state here."""
@@ -178,9 +187,24 @@ class CaccMode:
         """Feed-forward part, w k_ff a_lead (0 without a fresh V2V acceleration) [m/s^2]."""
         return 0.0 if a_lead_mps2 is None else self._weight * self.params.feedforward_gain * a_lead_mps2
 
+    def _lagged(self, lead: LeadVehicle, a_lead_mps2: float | None) -> float | None:
+        """The V2V acceleration through the feed-forward filter (``feedforward_lag_s``; none when 0)."""
+        lag = self.params.feedforward_lag_s
+        if lag == 0.0 or a_lead_mps2 is None:
+            if a_lead_mps2 is None:
+                self._ff_state = None
+            return a_lead_mps2
+        if self._ff_state is None or lead.id != self._ff_lead_id:
+            self._ff_state, self._ff_lead_id = a_lead_mps2, lead.id
+        dt = self.controller.control_period_s
+        self._ff_state += dt / (lag + dt) * (a_lead_mps2 - self._ff_state)
+        return self._ff_state
+
     def _follow_accel_mps2(self, obs: Observation, lead: LeadVehicle, a_lead_mps2: float | None) -> float:
         """Unclamped car-following acceleration (feedback + feed-forward) [m/s^2]."""
-        return self.feedback_accel_mps2(obs, lead) + self.feedforward_accel_mps2(a_lead_mps2)
+        return self.feedback_accel_mps2(obs, lead) + self.feedforward_accel_mps2(
+            self._lagged(lead, a_lead_mps2)
+        )
 
     def update(self, obs: Observation) -> Recommendation:
         """min(cruise, follow), clipped to the comfort limits; inactive without a lead."""

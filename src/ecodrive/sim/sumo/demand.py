@@ -92,6 +92,11 @@ def traffic_vtype(erratic: bool, v2v: bool) -> TrafficVType:
 class DemandOptions:
     """Choices behind the background traffic (the scenario gives the flows and shares)."""
 
+    normal_sigma: float = 0.5
+    """Krauss driver imperfection of normal drivers: SUMO's default 0.5. It is applied at every 0.1 s step, so a
+    normal car's acceleration jumps by up to about +-1 m/s^2 from step to step while its speed stays within
+    +-0.1 m/s (SUMO's Krauss dawdling; see eclipse-sumo/sumo#10494 on its step-length dependence); 0 turns the
+    dawdling off (a diagnostic: what V2V accelerations look like without it) [-]."""
     min_headway_s: float = 1.5
     """Smallest headway between two departures in one lane [s]: below ~1.5 s SUMO would delay insertions."""
     normal_speed_factor_dev: float = 0.1
@@ -114,6 +119,11 @@ class DemandOptions:
     """Perturbations are drawn up to this long after a vehicle's departure [s]."""
     ego_clear_window_s: tuple[float, float] = (3.0, 10.0)
     """No eastbound departure in the ego's lane from this long before to this long after the ego's [s]."""
+
+    def __post_init__(self) -> None:
+        for name in ("normal_sigma", "erratic_sigma"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be within [0, 1] (Krauss sigma), got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -241,7 +251,7 @@ def speed_perturbations(
 def _vtype_elements(parent: ET.Element, options: DemandOptions) -> None:
     colors = {"car": "1,1,0", "car_v2v": "0,0.6,1", "erratic": "1,0.3,0", "erratic_v2v": "1,0,0.8"}
     for vt in TRAFFIC_VTYPES.values():
-        attrs = {"id": vt.id, "color": colors[vt.id]}
+        attrs = {"id": vt.id, "color": colors[vt.id], "sigma": f"{options.normal_sigma:g}"}
         if vt.erratic:
             attrs |= {
                 "sigma": f"{options.erratic_sigma:g}",

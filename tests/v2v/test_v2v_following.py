@@ -124,6 +124,16 @@ def test_eco_cacc_answers_a_sustained_braking_from_the_corridor_middle() -> None
     assert ego.min_gap_m > 2.5
 
 
+def test_eco_cacc_does_not_start_its_filter_from_a_stale_message() -> None:
+    """A new lead whose last V2V message is 2 s old: its acceleration then says nothing of now, and the filter
+    starts from 0; a fresh one starts it at the lead's acceleration."""
+    stale, fresh = EcoCaccMode(CONTROLLER, VEHICLE), EcoCaccMode(CONTROLLER, VEHICLE)
+    stale.update(observation(20.0, LeadVehicle("a", 30.0, 20.0, 3.0, 2.0)))
+    fresh.update(observation(20.0, LeadVehicle("a", 30.0, 20.0, 3.0, 0.1)))
+    assert stale.filtered_lead_accel_mps2 == pytest.approx(0.0, abs=1e-12)
+    assert fresh.filtered_lead_accel_mps2 == pytest.approx(3.0)
+
+
 def test_eco_cacc_corridor_must_not_be_empty() -> None:
     from ecodrive.modes.cacc import CaccParams
     from ecodrive.modes.eco_cacc import EcoCaccParams

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 from ecodrive.control.observation import LeadVehicle, Observation
 from ecodrive.modes.acc import desired_gap_m, follow_accel_mps2
 from ecodrive.modes.base import ControllerParams, SpeedReference
-from ecodrive.modes.cacc import CaccMode, CaccParams
+from ecodrive.modes.cacc import CaccMode, CaccParams, v2v_accel_mps2
 from ecodrive.vehicle.params import VehicleParams
 
 
@@ -178,7 +178,8 @@ class EcoCaccMode(CaccMode):
         self._prev_lead = None
 
     def _new_lead(self, obs: Observation, lead: LeadVehicle) -> None:
-        self._accel_filter.reset(lead.accel_mps2 if lead.accel_mps2 is not None else 0.0)
+        a_fresh = v2v_accel_mps2(lead, self.params.max_v2v_age_s)  # a stale message says nothing of now
+        self._accel_filter.reset(a_fresh if a_fresh is not None else 0.0)
         self._speed_filter.reset(lead.speed_mps)
         self._prev_lead = None
 

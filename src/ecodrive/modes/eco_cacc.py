@@ -2,7 +2,7 @@
 corridor of safe gaps, instead of copying them.
 
 The paper's Eco-CACC "was modeled with a filter to attenuate the acceleration of the lead vehicle" (sec. 5) and
-follows an erratic leader "without responding to its high frequency accelerations" (sec. 3.4). Eco-CACC does it
+follows an erratic leader "without responding to its high frequency accelerations" (sec. 3.2, V2V). Eco-CACC does it
 with a spacing corridor that V2V makes safe:
 
 - the corridor spans the gaps between CACC's (``near(v) = d0 + h v``, the CACC time gap ``h`` with V2V) and a

@@ -263,3 +263,31 @@ def test_arlington_route_from_scenario() -> None:
     assert float(r.grade_rad(1500.0)) == pytest.approx(math.atan(0.04))
     assert float(r.speed_limit_mps(3100.0)) == pytest.approx(25 * MPH)  # the STOP sign's school zone
     assert np.max(np.abs(r.segment_grade_rad)) <= math.atan(0.041)
+
+
+def _next_limit_by_scan(route: Route, s_m: float) -> tuple[float, float] | None:
+    """The definition: the first later segment whose limit differs from the one at ``s_m``."""
+    i = int(route.segment_index(s_m))
+    here = route.segment_speed_limit_mps[i]
+    for k in range(i + 1, len(route.segment_speed_limit_mps)):
+        if route.segment_speed_limit_mps[k] != here:
+            return float(route.segment_start_m[k]), float(route.segment_speed_limit_mps[k])
+    return None
+
+
+def _first_at_or_ahead(items: tuple, s_m: float) -> object | None:  # type: ignore[type-arg]
+    return next((x for x in items if x.position_m >= s_m), None)
+
+
+def test_fast_lookups_agree_with_their_definitions_along_arlington() -> None:
+    """``next_speed_limit``, ``next_signal`` and ``next_stop_sign`` (tables and bisection) against plain scans,
+    every 0.7 m along the built-in route, exactly at every boundary and stop line, and beyond both ends."""
+    route = Route.from_scenario(load_scenario("arlington"))
+    points = list(np.arange(-5.0, route.length_m + 5.0, 0.7))
+    points += [float(x) for x in route.segment_start_m] + [float(x) for x in route.segment_end_m]
+    points += [x.position_m + d for x in (*route.signals, *route.stop_signs) for d in (-1e-9, 0.0, 1e-9)]
+    for s in points:
+        assert route.next_speed_limit(s) == _next_limit_by_scan(route, s), s
+        assert route.next_signal(s) is _first_at_or_ahead(route.signals, s), s
+        assert route.next_stop_sign(s) is _first_at_or_ahead(route.stop_signs, s), s
+    assert route.next_signal(math.nan) is None and route.next_stop_sign(math.nan) is None

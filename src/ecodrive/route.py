@@ -148,6 +148,21 @@ class Route:
         object.__setattr__(self, "_ends", [float(x) for x in self.segment_end_m])
         object.__setattr__(self, "_limits", [float(x) for x in self.segment_speed_limit_mps])
         object.__setattr__(self, "_grades", [float(x) for x in self.segment_grade_rad])
+        # per segment: the next change of the speed limit after it (what next_speed_limit returns)
+        limits = self.segment_speed_limit_mps
+        nxt: list[tuple[float, float] | None] = []
+        for i in range(len(limits)):
+            change = None
+            for k in range(i + 1, len(limits)):
+                if limits[k] != limits[i]:
+                    change = (float(self.segment_start_m[k]), float(limits[k]))
+                    break
+            nxt.append(change)
+        object.__setattr__(self, "_next_limit", nxt)
+        # stop-line positions for bisection, when the items are in route order (as from_scenario makes them)
+        for name, items in (("_signal_pos", self.signals), ("_stop_sign_pos", self.stop_signs)):
+            pos = [x.position_m for x in items]
+            object.__setattr__(self, name, pos if pos == sorted(pos) else None)
 
     @property
     def length_m(self) -> float:
@@ -190,12 +205,7 @@ class Route:
 
     def next_speed_limit(self, s_m: float) -> tuple[float, float] | None:
         """(position [m], limit [m/s]) of the next change of the speed limit after ``s_m``, or ``None``."""
-        i = int(self.segment_index(s_m))
-        here = self.segment_speed_limit_mps[i]
-        for k in range(i + 1, len(self.segment_speed_limit_mps)):
-            if self.segment_speed_limit_mps[k] != here:
-                return float(self.segment_start_m[k]), float(self.segment_speed_limit_mps[k])
-        return None
+        return self._next_limit[self._index_at(s_m)]  # type: ignore[attr-defined,no-any-return]
 
     def grade_rad(self, s_m: ArrayLike) -> np.ndarray:
         """Grade at each position [rad] (constant within a segment)."""
@@ -213,6 +223,10 @@ class Route:
 
     def next_signal(self, s_m: float) -> Signal | None:
         """The first signal whose stop line is at or ahead of ``s_m``."""
+        pos: list[float] | None = self._signal_pos  # type: ignore[attr-defined]
+        if pos is not None and s_m == s_m:  # (a NaN position finds nothing, as in the loop)
+            k = bisect.bisect_left(pos, s_m)
+            return self.signals[k] if k < len(pos) else None
         for sig in self.signals:
             if sig.position_m >= s_m:
                 return sig
@@ -220,6 +234,10 @@ class Route:
 
     def next_stop_sign(self, s_m: float) -> StopSign | None:
         """The first STOP sign whose stop line is at or ahead of ``s_m``."""
+        pos: list[float] | None = self._stop_sign_pos  # type: ignore[attr-defined]
+        if pos is not None and s_m == s_m:  # (a NaN position finds nothing, as in the loop)
+            k = bisect.bisect_left(pos, s_m)
+            return self.stop_signs[k] if k < len(pos) else None
         for st in self.stop_signs:
             if st.position_m >= s_m:
                 return st

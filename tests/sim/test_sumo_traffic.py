@@ -34,7 +34,7 @@ class Run:
     """(view gap, gap from SUMO positions, view v2v, v2v of the lead's vType) at some steps."""
 
 
-def _run(work: Path, driver: str, policy: Any, seed: int = 42) -> Run:
+def _run(work: Path, driver: str, policy: Any, seed: int = 42, read_neighbours: bool = True) -> Run:
     import libsumo
 
     sc = load_scenario("arlington")
@@ -47,6 +47,7 @@ def _run(work: Path, driver: str, policy: Any, seed: int = 42) -> Run:
         ego_driver=driver,  # type: ignore[arg-type]
         work_dir=work,
         max_time_s=900.0,
+        read_neighbours=read_neighbours,
     )
     backend = SumoBackend()
     backend.start(spec)
@@ -96,6 +97,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Run]:
     return {
         "cautious": _run(work, "ecodrive", _cautious),
         "cautious_again": _run(work, "ecodrive", _cautious),
+        "cautious_no_neighbours": _run(work, "ecodrive", _cautious, read_neighbours=False),
         "sumo": _run(work, "sumo", lambda _view: None),
         "blind": _run(work, "ecodrive", _blind),
     }
@@ -183,3 +185,14 @@ def test_speed_factors_follow_the_demand_and_the_erratic_perturbations(runs: dic
             assert factor == pytest.approx(vehicle.speed_factor, abs=1e-9)
             normal += 1
     assert erratic > 10 and normal > 10
+
+
+def test_not_reading_neighbours_leaves_them_out_and_changes_nothing_else(runs: dict[str, Run]) -> None:
+    """``RunSpec(read_neighbours=False)`` (cases without lane changes): no adjacent-lane vehicles in the views,
+    the same leads and the same simulation otherwise."""
+    full, lean = runs["cautious"], runs["cautious_no_neighbours"]
+    assert any(v.left_leader is not None for v in full.views)
+    for v in lean.views:
+        assert (v.left_leader, v.left_follower, v.right_leader, v.right_follower) == (None, None, None, None)
+    assert [(v.t_s, v.s_m, v.lead) for v in lean.views] == [(v.t_s, v.s_m, v.lead) for v in full.views]
+    assert lean.positions_end == full.positions_end

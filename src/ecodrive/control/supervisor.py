@@ -169,10 +169,31 @@ def _program_states(msg: SpatMessage, t_s: float, tolerance_s: float) -> set[Sig
     return {msg.program.state_at(x)[0] for x in (t_s - tolerance_s, t_s, t_s + tolerance_s)}
 
 
+def _program_allows(msg: SpatMessage, state: SignalState, t_s: float, tolerance_s: float) -> bool:
+    """``state in _program_states(msg, t_s, tolerance_s)``, evaluated only as far as needed."""
+    program = msg.program
+    assert program is not None
+    return (
+        program.state_at(t_s)[0] == state
+        or program.state_at(t_s - tolerance_s)[0] == state
+        or program.state_at(t_s + tolerance_s)[0] == state
+    )
+
+
 def spat_self_consistent(msg: SpatMessage, tolerance_s: float) -> bool:
     """Whether a message's state agrees with its own broadcast program at its timestamp (within the
     tolerance); a message without a program is consistent by definition."""
-    return msg.program is None or msg.state in _program_states(msg, msg.timestamp_s, tolerance_s)
+    return msg.program is None or _program_allows(msg, msg.state, msg.timestamp_s, tolerance_s)
+
+
+def _spat_predicts(msg: SpatMessage, state: SignalState, t_s: float, tolerance_s: float) -> bool:
+    """``state in spat_predicted_states(msg, t_s, tolerance_s)``, without building the set."""
+    if msg.program is not None:
+        return _program_allows(msg, state, t_s, tolerance_s)
+    if t_s >= msg.min_end_time_s - tolerance_s:
+        after = _NEXT_STATE[msg.state]
+        return state == msg.state or state == after
+    return state == msg.state
 
 
 def spat_predicted_states(msg: SpatMessage, t_s: float, tolerance_s: float) -> set[SignalState]:
@@ -276,30 +297,34 @@ class SignalTrust:
         """The observation the modes see, and the next signal's status (``None`` when no signal is near)."""
         p = self.params
         t = obs.t_s
-        for m in obs.spat:
-            self._memory[m.signal_id] = (m, obs.s_m)
         seen = obs.perceived_signal
         ahead: dict[str, float] = {}
         if obs.next_signal is not None:
             ahead[obs.next_signal.id] = obs.next_signal.distance_m
         for m in obs.spat:
+            self._memory[m.signal_id] = (m, obs.s_m)
             ahead.setdefault(m.signal_id, m.distance_m)
         if seen is not None:
             ahead.setdefault(seen.signal_id, seen.distance_m)
         if obs.next_signal is None:  # no map: the remembered messages tell where the signals are
             for sid, (m, s_rx) in self._memory.items():
                 ahead.setdefault(sid, m.distance_m - (obs.s_m - s_rx))
-        ahead = {k: d for k, d in ahead.items() if d >= 0.0}
-        if not ahead:
+        # the nearest signal ahead (the first of equals)
+        nearest: str | None = None
+        nearest_m = math.inf
+        for k, dist in ahead.items():
+            if dist >= 0.0 and (nearest is None or dist < nearest_m):
+                nearest, nearest_m = k, dist
+        if nearest is None:
             return obs, None
-        sid = min(ahead, key=lambda k: ahead[k])
+        sid = nearest
         msg = next((m for m in obs.spat if m.signal_id == sid), None)
         if seen is not None and seen.signal_id == sid:
             d = seen.distance_m
         elif msg is not None:
             d = msg.distance_m
         else:
-            d = ahead[sid]
+            d = nearest_m
         if msg is None and sid in self._memory:
             m, s_rx = self._memory[sid]
             msg = replace(m, distance_m=m.distance_m - (obs.s_m - s_rx))
@@ -310,7 +335,7 @@ class SignalTrust:
         if not reason and msg is not None:
             if not spat_self_consistent(msg, tol):
                 reason = self._contradicted[sid] = f"SPaT state {msg.state} contradicts its own program"
-            elif seen_state is not None and seen_state not in spat_predicted_states(msg, t, tol):
+            elif seen_state is not None and not _spat_predicts(msg, seen_state, t, tol):
                 reason = self._contradicted[sid] = f"the camera sees {seen_state}, SPaT says {msg.state}"
         if not reason:
             if msg is None:
@@ -532,9 +557,9 @@ class HighLevelController:
 
     # ---- road modes (Figure 6) -----------------------------------------------------------------------------------
     def _cruise(self, obs: Observation, reason: str) -> tuple[float, str, str, float]:
-        v_ec = float(self.reference.speed_at(obs.s_m))
         tr = self._transition
         if tr is not None:
+            v_ec = float(self.reference.speed_at(obs.s_m))
             if tr.done(obs.t_s) or abs(obs.speed_mps - v_ec) < self.config.transition_done_mps:
                 self._transition = None
             else:
@@ -846,7 +871,11 @@ class HighLevelController:
         if self.config.car_following is not None and obs.lead is not None:
             self.monitor.update(obs, reference_speed_mps=v_ref if v_ref == v_ref else None)
         lane_change = 0
-        lc = self._lane_change(obs, float(self.reference.speed_at(obs.s_m)))
+        lc = (
+            self._lane_change(obs, float(self.reference.speed_at(obs.s_m)))
+            if self.config.lane_change
+            else None
+        )
         if lc is not None:
             a_lc, lane_change, why = lc
             if a_lc < a:

@@ -96,7 +96,8 @@ class LeaderMonitor:
         self.params = params if params is not None else LeaderMonitorParams()
         n = max(2, round(self.params.window_s / controller.control_period_s))
         self._window_len = n
-        self._fast: deque[float] = deque(maxlen=n)
+        self._fast_sq: deque[float] = deque(maxlen=n)
+        """Squares of the fast acceleration over the window (the RMS sums them) [m^2/s^4]."""
         self._slow = LowPassFilter(self.params.fast_cutoff_hz, controller.control_period_s, order=1)
         self._lead_id: str | None = None
         self._prev: tuple[float, float] | None = None
@@ -111,7 +112,7 @@ class LeaderMonitor:
         self.last = LeaderAssessment(None, False, False, math.nan, 0.0)
 
     def _forget(self, lead_id: str | None) -> None:
-        self._fast.clear()
+        self._fast_sq.clear()
         self._slow.initialised = False
         self._lead_id = lead_id
         self._prev = None
@@ -119,10 +120,10 @@ class LeaderMonitor:
         self._slow_since_s = None
 
     def _fast_rms(self) -> float:
-        n = len(self._fast)
+        n = len(self._fast_sq)
         if n < max(2, math.ceil(self.params.min_samples_fraction * self._window_len)):
             return math.nan
-        return math.sqrt(sum(a * a for a in self._fast) / n)
+        return math.sqrt(sum(self._fast_sq) / n)
 
     def update(self, obs: Observation, reference_speed_mps: float | None = None) -> LeaderAssessment:
         """Add this step's observation of the lead and judge it; ``reference_speed_mps`` defaults to the
@@ -144,7 +145,8 @@ class LeaderMonitor:
         if accel is not None and math.isfinite(accel):
             if not self._slow.initialised:
                 self._slow.reset(accel)
-            self._fast.append(accel - self._slow.update(accel))
+            fast = accel - self._slow.update(accel)
+            self._fast_sq.append(fast * fast)
         rms = self._fast_rms()
         if not math.isnan(rms):
             if rms > p.erratic_accel_rms_mps2:

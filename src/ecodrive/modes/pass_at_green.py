@@ -41,7 +41,7 @@ from ecodrive.modes.profiles import (
     speed_change,
     stop_distance_m,
 )
-from ecodrive.modes.transition import transition_accel_mps2, transition_duration_s, transition_speed_mps
+from ecodrive.modes.transition import transition_duration_s, transition_samples
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.dynamics import accel_limits_mps2
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
@@ -205,9 +205,10 @@ def _transition_cost(
         return 0.0, 0.0, 0.0
     n = max(math.ceil(duration / dt_s), 1)
     edges = np.linspace(0.0, duration, n + 1)
-    mid = 0.5 * (edges[:-1] + edges[1:])
-    v = np.array([transition_speed_mps(v_line, v_after, t) for t in mid])
-    a = np.array([transition_accel_mps2(v_line, v_after, t) for t in mid])
+    mid = (0.5 * (edges[:-1] + edges[1:])).tolist()  # plain floats: the same arithmetic, no numpy scalars
+    speeds, accels = transition_samples(v_line, v_after, mid)
+    v = np.array(speeds)
+    a = np.array(accels)
     widths = np.diff(edges)
     fuel = float(np.sum(fuel_model.rate_g_s(v, a, grade_rad) * widths))
     return fuel, duration, float(np.sum(v * widths))
@@ -448,6 +449,8 @@ class PassAtGreen:
         self._signal_id = signal_id
         self._plan: PassCandidate | None = None
         self._tracker: PlanTracker | None = None
+        self._plan_times: tuple[float, float] | None = None
+        """The plan's (front at the line, rear clear of it) [s], fixed for a plan: computed once."""
         self._d0_m = 0.0
         self._last_fail_s: float | None = None
 
@@ -459,6 +462,7 @@ class PassAtGreen:
     def _inactive(self, obs: Observation, reason: str) -> Recommendation:
         self._plan = None
         self._tracker = None
+        self._plan_times = None
         return Recommendation(obs.speed_mps, 0.0, active=False, reason=reason)
 
     def _after_speed(self, obs: Observation, distance_m: float) -> float:
@@ -477,9 +481,12 @@ class PassAtGreen:
         pos = self._d0_m - msg.distance_m
         if not tr.on_track(obs.t_s, pos, obs.speed_mps, self.pag.tracking):
             return False
-        arrival = tr.t0_s + tr.profile.time_at_distance(self._d0_m)
-        rear = tr.t0_s + tr.profile.time_at_distance(self._d0_m + self.vehicle.length_m)
-        return arrival_acceptable(arrival, rear, msg, obs.t_s, self.pag)
+        times = self._plan_times
+        if times is None:
+            arrival = tr.t0_s + tr.profile.time_at_distance(self._d0_m)
+            rear = tr.t0_s + tr.profile.time_at_distance(self._d0_m + self.vehicle.length_m)
+            times = self._plan_times = (arrival, rear)
+        return arrival_acceptable(times[0], times[1], msg, obs.t_s, self.pag)
 
     def update(self, obs: Observation) -> Recommendation:
         """Follow the pass plan for the nearest signal, planning it when needed; inactive if no pass is
@@ -492,6 +499,7 @@ class PassAtGreen:
             self._forget(msg.signal_id)
         if self._tracker is not None and not self._plan_ok(obs, msg):
             self._tracker = None
+            self._plan_times = None
             self._last_fail_s = None
         if self._tracker is None:
             if (
@@ -523,6 +531,7 @@ class PassAtGreen:
             self._plan = plan
             self.plans_made += 1
             self._tracker = PlanTracker(plan.profile, obs.t_s, 0.0)
+            self._plan_times = None
             self._d0_m = msg.distance_m
         assert self._plan is not None and self._tracker is not None
         v, a = self._tracker.command(

@@ -450,6 +450,7 @@ class PlanTracker:
         """
         tau = t_s - self.t0_s
         v_next = self.profile.speed_at(tau + dt_s)
-        a_ff = (v_next - self.profile.speed_at(tau)) / dt_s
-        e_s, e_v = self.errors(t_s, s_m, speed_mps)
+        s_plan, v_plan, _ = self.profile.state_at(tau)  # (what errors() evaluates)
+        a_ff = (v_next - v_plan) / dt_s
+        e_s, e_v = s_plan - (s_m - self.s0_m), v_plan - speed_mps
         return v_next, a_ff + tracking.speed_gain_per_s * e_v + tracking.position_gain_per_s2 * e_s

@@ -53,6 +53,33 @@ def transition_accel_mps2(v_trig_mps: float, v_target_mps: float, elapsed_s: flo
     return 3.0 * dv * x * x / duration
 
 
+def transition_samples(
+    v_trig_mps: float, v_target_mps: float, elapsed_s: list[float]
+) -> tuple[list[float], list[float]]:
+    """:func:`transition_speed_mps` and :func:`transition_accel_mps2` at many times in one pass (the same
+    arithmetic, value for value): (speeds [m/s], accelerations [m/s^2])."""
+    dv = v_target_mps - v_trig_mps
+    duration = SECONDS_PER_MPS * abs(dv)
+    speeds: list[float] = []
+    accels: list[float] = []
+    for tau in elapsed_s:
+        if tau >= duration:
+            speeds.append(v_target_mps)
+            accels.append(0.0)
+        elif tau <= 0.0:
+            speeds.append(v_trig_mps)
+            if tau < 0.0:
+                accels.append(0.0)
+            else:  # at the start (the duration is positive here: 0 < duration)
+                x = tau / duration - 1.0
+                accels.append(3.0 * dv * x * x / duration)
+        else:
+            x = tau / duration - 1.0
+            speeds.append(v_trig_mps + dv * (x**3 + 1.0))
+            accels.append(3.0 * dv * x * x / duration)
+    return speeds, accels
+
+
 @dataclass(frozen=True)
 class TransitionState:
     """A transition triggered at ``t_trig_s`` with the ego at ``v_trig_mps``, towards ``v_target_mps``."""

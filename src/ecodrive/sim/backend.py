@@ -49,6 +49,10 @@ class RunSpec:
     """Simulation step [s]."""
     sensor_range_m: float = 150.0
     """Range of the ego's perception of the vehicles around it [m]."""
+    read_neighbours: bool = True
+    """Whether the backend reports the vehicles in the adjacent lanes (``EgoView.left_leader`` and the
+    others; ``None`` when off). Only lane changes use them, and they cost a traffic simulator several queries
+    a step: the runner turns them off for a controller without the Lane Change mode."""
     max_time_s: float = 3600.0
     """Simulation time after which the run is abandoned [s]."""
     gui: bool = False

@@ -30,6 +30,7 @@ class KinematicBackend:
         self._lane = 0
         self._next: EgoControl | None = None
         self._arrived = False
+        self._programs: tuple[SignalProgram, ...] = ()
 
     def start(self, spec: RunSpec) -> None:
         if spec.with_traffic:
@@ -52,6 +53,9 @@ class KinematicBackend:
         self._lane = min(spec.scenario.ego.lane_index, spec.route.lanes_per_direction - 1)
         self._next = None
         self._arrived = False
+        self._programs = tuple(
+            SignalProgram(sig.cycle_s, sig.green_s, sig.yellow_s, sig.offset_s) for sig in spec.route.signals
+        )
 
     def _require(self) -> RunSpec:
         if self._spec is None:
@@ -66,9 +70,9 @@ class KinematicBackend:
                 distance_m=sig.position_m - self._s_m,
                 state=sig.state_at(self._t_s),
                 next_switch_s=self._t_s + sig.time_to_switch_s(self._t_s),
-                program=SignalProgram(sig.cycle_s, sig.green_s, sig.yellow_s, sig.offset_s),
+                program=program,
             )
-            for sig in spec.route.signals
+            for sig, program in zip(spec.route.signals, self._programs, strict=True)
             if sig.position_m - self._s_m > -1e-9
         )
         return EgoView(

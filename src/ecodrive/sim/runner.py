@@ -148,40 +148,50 @@ class ObservationBuilder:
         self.camera_range_m = camera_range_m
         """The camera reads the next light's state within this distance of its stop line [m]."""
         self._rng = np.random.default_rng(seed + 7919)
+        self._faults = spat_faults if spat_faults is not None else SpatFaults()
+        self._route_length_m = route.length_m
 
     def build(self, view: EgoView) -> Observation:
         """The observation of one step."""
         route, params = self.route, self.params
+        t, s = view.t_s, view.s_m
         lead = None
-        if view.lead is not None and view.lead.gap_m <= params.sensor_range_m:
-            o = view.lead
-            if o.v2v and o.gap_m <= params.v2v_range_m:
-                self.channel.send(V2VMessage(o.id, view.t_s, o.speed_mps, o.accel_mps2))
-            lead = lead_from_view(o, self.channel.receive(o.id, view.t_s) if o.v2v else None, view.t_s)
-        stop = route.next_stop_sign(view.s_m - 0.5)
-        stop_ahead = StopSignAhead(stop.id, stop.position_m - view.s_m) if stop is not None else None
+        o = view.lead
+        if o is not None and o.gap_m <= params.sensor_range_m:
+            if o.v2v:
+                if o.gap_m <= params.v2v_range_m:
+                    self.channel.send(V2VMessage(o.id, t, o.speed_mps, o.accel_mps2))
+                lead = lead_from_view(o, self.channel.receive(o.id, t), t)
+            else:
+                lead = lead_from_view(o, None, t)
+        stop = route.next_stop_sign(s - 0.5)
+        stop_ahead = StopSignAhead(stop.id, stop.position_m - s) if stop is not None else None
         n_lanes = route.lanes_per_direction
-        spat = spat_from_views(
-            view.signals, view.t_s, params.spat_range_m, faults=self.spat_faults, rng=self._rng
+        signals = view.signals
+        spat = (
+            spat_from_views(signals, t, params.spat_range_m, faults=self._faults, rng=self._rng)
+            if signals
+            else ()
         )
-        nxt = route.next_speed_limit(view.s_m)
-        sig = route.next_signal(view.s_m)
+        nxt = route.next_speed_limit(s)
+        sig = route.next_signal(s)
         seen = None
-        if view.signals and 0.0 <= view.signals[0].distance_m <= self.camera_range_m:
-            first = view.signals[0]
+        if signals and 0.0 <= signals[0].distance_m <= self.camera_range_m:
+            first = signals[0]
             seen = PerceivedSignal(first.signal_id, first.state, first.distance_m)
+        lane = view.lane_index
         return Observation(
             next_speed_limit_mps=nxt[1] if nxt else None,
-            next_speed_limit_distance_m=(nxt[0] - view.s_m) if nxt else math.inf,
-            t_s=view.t_s,
-            s_m=view.s_m,
+            next_speed_limit_distance_m=(nxt[0] - s) if nxt else math.inf,
+            t_s=t,
+            s_m=s,
             speed_mps=view.speed_mps,
             accel_mps2=view.accel_mps2,
-            lane_index=view.lane_index,
+            lane_index=lane,
             n_lanes=n_lanes,
-            speed_limit_mps=route.speed_limit_at(view.s_m),
-            grade_rad=route.grade_at(view.s_m),
-            route_length_m=route.length_m,
+            speed_limit_mps=route.speed_limit_at(s),
+            grade_rad=route.grade_at(s),
+            route_length_m=self._route_length_m,
             lead=lead,
             spat=spat,
             next_stop_sign=stop_ahead,
@@ -190,9 +200,9 @@ class ObservationBuilder:
             left_follower=_neighbour(view.left_follower),
             right_leader=_neighbour(view.right_leader),
             right_follower=_neighbour(view.right_follower),
-            lane_change_allowed_left=view.lane_index < n_lanes - 1,
-            lane_change_allowed_right=view.lane_index > 0,
-            next_signal=SignalAhead(sig.id, sig.position_m - view.s_m) if sig is not None else None,
+            lane_change_allowed_left=lane < n_lanes - 1,
+            lane_change_allowed_right=lane > 0,
+            next_signal=SignalAhead(sig.id, sig.position_m - s) if sig is not None else None,
             perceived_signal=seen,
         )
 
@@ -245,20 +255,28 @@ def _row(
     override: bool,
 ) -> dict[str, Any]:
     nan = math.nan
+    s = view.s_m
     lead = view.lead
     sig = view.signals[0] if view.signals else None
-    stop = route.next_stop_sign(view.s_m - 0.5)
+    if obs is not None:  # the map lookups the observation already made
+        speed_limit, grade = obs.speed_limit_mps, obs.grade_rad
+        stop_distance = obs.next_stop_sign.distance_m if obs.next_stop_sign is not None else nan
+    else:
+        speed_limit, grade = route.speed_limit_at(s), route.grade_at(s)
+        stop = route.next_stop_sign(s - 0.5)
+        stop_distance = (stop.position_m - s) if stop is not None else nan
+    hbefa = view.fuel_rate_hbefa_g_s
     return {
         "t_s": round(view.t_s, 6),
-        "s_m": view.s_m,
+        "s_m": s,
         "lane": view.lane_index,
         "v_mps": view.speed_mps,
         "a_mps2": a,
         "jerk_mps3": (a - a_prev) / dt,
         "mode": mode,
         "v_ref_mps": v_ref,
-        "speed_limit_mps": route.speed_limit_at(view.s_m),
-        "grade_rad": route.grade_at(view.s_m),
+        "speed_limit_mps": speed_limit,
+        "grade_rad": grade,
         "lead_id": lead.id if lead else "",
         "gap_m": lead.gap_m if lead else nan,
         "lead_speed_mps": lead.speed_mps if lead else nan,
@@ -267,23 +285,28 @@ def _row(
         "signal_distance_m": sig.distance_m if sig else nan,
         "signal_state": sig.state if sig else "",
         "signal_time_to_switch_s": (sig.next_switch_s - view.t_s) if sig else nan,
-        "stop_sign_distance_m": (stop.position_m - view.s_m) if stop else nan,
+        "stop_sign_distance_m": stop_distance,
         "fuel_rate_g_s": fuel_rate,
-        "fuel_rate_hbefa_g_s": view.fuel_rate_hbefa_g_s if view.fuel_rate_hbefa_g_s is not None else nan,
+        "fuel_rate_hbefa_g_s": hbefa if hbefa is not None else nan,
         "safety_override": override,
     }
 
 
-def _backend_call(be: Backend, what: str, where: str, fn: Callable[..., T], *args: Any) -> T:
-    """``fn(*args)``; an exception other than ``SimulationError`` becomes one that names the backend and the
-    call."""
+def _where(view: EgoView | None) -> str:
+    """Where a run is, for an error message ("" before the first reading)."""
+    return "" if view is None else f" after t = {view.t_s:.1f} s, s = {view.s_m:.1f} m"
+
+
+def _backend_call(be: Backend, what: str, view: EgoView | None, fn: Callable[..., T], *args: Any) -> T:
+    """``fn(*args)``; an exception other than ``SimulationError`` becomes one that names the backend, the
+    call and where the run was (the last view)."""
     try:
         return fn(*args)
     except SimulationError:
         raise
     except Exception as exc:
         raise SimulationError(
-            f"the {be.name} backend failed ({what}{where}): {type(exc).__name__}: {exc}"
+            f"the {be.name} backend failed ({what}{_where(view)}): {type(exc).__name__}: {exc}"
         ) from exc
 
 
@@ -332,6 +355,7 @@ def run_case(
         ego_driver=case.driver,
         ego_car_follow_model=case.sumo_car_follow_model,
         glosa=glosa or case.glosa,
+        read_neighbours=case.driver == "ecodrive" and case.lane_change,
         gui=gui,
         work_dir=work_dir,
         max_time_s=scenario.ego.depart_s + MAX_WAIT_FOR_ENTRY_S + MAX_TRIP_S,
@@ -347,15 +371,20 @@ def run_case(
     trace = Trace()
     collisions: set[tuple[str, str]] = set()
     spat_untrusted_steps = 0
-    where = ""
+    # the fuel model's compiled rate with its parameters, called directly once per step (what rate_g_s does
+    # for one operating point)
+    fuel_rate, fuel_p = fuel.jit_rate, fuel.jit_params()
+    sin, cos = math.sin, math.cos
+    end_m = route.length_m - END_TOLERANCE_M
+    last: EgoView | None = None  # the latest view: where the run is, for error messages
     failed = True
     try:
-        _backend_call(be, "start", "", be.start, spec)
+        _backend_call(be, "start", None, be.start, spec)
         a_prev = 0.0
         t_enter: float | None = None
         while True:
-            view = _backend_call(be, "read", where, be.read)
-            where = f" after t = {view.t_s:.1f} s, s = {view.s_m:.1f} m"
+            view = _backend_call(be, "read", last, be.read)
+            last = view
             for collider, victim, _kind in view.collisions:
                 collisions.add((collider, victim))
             if view.arrived:
@@ -365,7 +394,7 @@ def run_case(
                     raise SimulationError(
                         f"the ego could not enter the network within {MAX_WAIT_FOR_ENTRY_S:g} s"
                     )
-                _backend_call(be, "advance", where, be.advance)
+                _backend_call(be, "advance", view, be.advance)
                 continue
             if t_enter is None:
                 t_enter = view.t_s
@@ -376,7 +405,7 @@ def run_case(
                 raise SimulationError(
                     f"the ego did not finish the route within {MAX_TRIP_S:g} s (stuck at s = {view.s_m:.1f} m)"
                 )
-            if view.s_m >= route.length_m - END_TOLERANCE_M and view.speed_mps < 0.1:
+            if view.s_m >= end_m and view.speed_mps < 0.1:
                 break
             grade = route.grade_at(view.s_m)
             obs = None
@@ -386,23 +415,24 @@ def run_case(
                 cmd = controller.step(obs)
                 _, v_new, a = dynamics.step(vehicle, view.s_m, view.speed_mps, cmd.accel_mps2, grade, dt)
                 control = EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction)
-                _backend_call(be, "apply", where, be.apply, control)
+                _backend_call(be, "apply", view, be.apply, control)
                 mode = cmd.mode
-                v_ref = cmd.info.get("v_ref_mps", math.nan)
-                override = bool(cmd.info.get("safety_override", 0.0))
-                spat_untrusted_steps += int(cmd.info.get("spat_untrusted", 0.0) > 0.0)
+                info = cmd.info
+                v_ref = info.get("v_ref_mps", math.nan)
+                override = bool(info.get("safety_override", 0.0))
+                spat_untrusted_steps += int(info.get("spat_untrusted", 0.0) > 0.0)
                 v_mid = 0.5 * (view.speed_mps + v_new)
             else:
-                _backend_call(be, "apply", where, be.apply, None)
+                _backend_call(be, "apply", view, be.apply, None)
                 a = view.accel_mps2
                 mode = "sumo-driver"
                 v_ref = math.nan
                 v_mid = view.speed_mps
-            rate = float(fuel.rate_g_s(v_mid, a, grade))
+            rate = float(fuel_rate(float(v_mid), float(a), sin(grade), cos(grade), fuel_p))
             trace.append(_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
             a_prev = a
-            _backend_call(be, "advance", where, be.advance)
-        departures = _backend_call(be, "departures", where, be.departures)
+            _backend_call(be, "advance", view, be.advance)
+        departures = _backend_call(be, "departures", last, be.departures)
         failed = False
     finally:
         if failed:
@@ -410,7 +440,7 @@ def run_case(
             with contextlib.suppress(Exception):
                 be.close()
         else:
-            _backend_call(be, "close", where, be.close)
+            _backend_call(be, "close", last, be.close)
     if len(trace) == 0:
         raise SimulationError("the run recorded no step: the ego never drove in the network")
     summary = summarise(

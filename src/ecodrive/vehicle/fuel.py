@@ -26,6 +26,9 @@ from ecodrive.vehicle.params import VehicleParams
 P_MASS, P_MEFF, P_AERO, P_R0, P_ETA_T, P_ETA_E, P_ACC, P_IDLE, P_LHV = range(9)
 P_EXTRA = 9  # model-specific parameters start here
 
+_SCALARS = frozenset({float, int, np.float64})
+"""Types :meth:`FuelModel.rate_g_s` evaluates without numpy broadcasting (one operating point)."""
+
 
 def _base_params(vp: VehicleParams) -> list[float]:
     return [
@@ -144,6 +147,18 @@ class _JitFuelModel(abc.ABC):
         """Parameter vector of :attr:`jit_rate` (each model lays out its own after the shared base block)."""
 
     def rate_g_s(self, speed_mps: ArrayLike, accel_mps2: ArrayLike, grade_rad: ArrayLike = 0.0) -> np.ndarray:
+        if type(speed_mps) in _SCALARS and type(accel_mps2) in _SCALARS and type(grade_rad) in _SCALARS:
+            # one operating point in plain numbers (the control loop): no broadcasting
+            g0 = float(grade_rad)  # type: ignore[arg-type]
+            return np.asarray(
+                self.jit_rate(
+                    float(speed_mps),  # type: ignore[arg-type]
+                    float(accel_mps2),  # type: ignore[arg-type]
+                    math.sin(g0),
+                    math.cos(g0),
+                    self.jit_params(),
+                )
+            )
         v, a, g = np.broadcast_arrays(
             np.asarray(speed_mps, float), np.asarray(accel_mps2, float), np.asarray(grade_rad, float)
         )

@@ -42,6 +42,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
+from ecodrive.atomic import write_json
 from ecodrive.control.observation import SignalProgram, SignalState
 from ecodrive.errors import SimulationError
 from ecodrive.sim.backend import EGO_ID, EgoControl, EgoView, OtherVehicle, RunSpec, SignalView
@@ -135,6 +136,14 @@ class SumoBackend:
         self._seq = itertools.count()
         self._collisions: tuple[tuple[str, str, str], ...] = ()
         self._link_programs: dict[tuple[str, int], _LinkProgram] = {}
+        self._signal_memo: dict[tuple[Any, ...], tuple[str, SignalState, float, SignalProgram | None]] = {}
+        """(tls, link, state char, next switch, phase, switch pending) -> (id, state, end of state, program)."""
+        self._tls_timing: dict[str, tuple[float, Any, Any]] = {}
+        """TLS id -> (next switch [s], SUMO's next switch and phase) of a fixed-time TLS, valid until then."""
+        self._tls_fixed: dict[str, bool] = {}
+        """TLS id -> whether it runs a fixed-time program."""
+        self._static_of: dict[str, tuple[float, bool, bool]] = {}
+        """Vehicle id -> (length [m], V2V, erratic): fixed for a vehicle's life, read once."""
         self._stop_edges: dict[str, str] = {}
         self._stop_line_m: dict[str, float] = {}
         self._scheduled: dict[str, float] = {}
@@ -165,10 +174,18 @@ class SumoBackend:
                 "options": asdict(self.demand_options),
             }
             path = net.folder / f"traffic-{_digest(key)}.rou.xml"
-            demand = self.traffic_demand(spec, net)
-            self._scheduled = {v.id: v.depart_s for v in demand.vehicles}
-            if not path.is_file():
-                dm.write_traffic(demand, path)
+            # the scheduled departures (the perturbation times depend on them) are cached beside the route
+            # file: drawing the whole demand again only to learn them took about 0.1 s a run
+            departs = path.with_name(path.name.removesuffix(".rou.xml") + ".departs.json")
+            scheduled = _read_departs(departs) if path.is_file() else None
+            if scheduled is None:
+                demand = self.traffic_demand(spec, net)
+                scheduled = {v.id: v.depart_s for v in demand.vehicles}
+                if not path.is_file():
+                    dm.write_traffic(demand, path)
+                with contextlib.suppress(OSError):  # a read-only cache still runs, it only draws again
+                    write_json(departs, scheduled)
+            self._scheduled = scheduled
             files.append(path)
         ego = dm.ego_setup(sc, spec.vehicle, spec.ego_driver == "sumo", spec.ego_car_follow_model)
         path = net.folder / f"ego-{_digest(asdict(ego))}.rou.xml"
@@ -249,7 +266,14 @@ class SumoBackend:
 
     def _preflight(self, args: list[str], net: SumoNetwork) -> None:
         """Load the run's inputs once with the ``sumo`` program (``--end 0``) so that a broken input is
-        reported with SUMO's own message: libsumo may crash the whole process on a file it cannot load."""
+        reported with SUMO's own message: libsumo may crash the whole process on a file it cannot load.
+
+        Inputs that passed are remembered (a marker in the network's folder, keyed by the command line and
+        the size and modification time of every input file) and not loaded twice; with extra SUMO options,
+        which may name more inputs, the check always runs."""
+        marker = None if self.extra_sumo_args else _checked_marker(args, net)
+        if marker is not None and marker.is_file():
+            return
         exe = find_binary("sumo", self.bin_dir)
         try:
             run_tool(
@@ -259,6 +283,9 @@ class SumoBackend:
             raise SimulationError(
                 f"{exc}\n(inputs in {net.folder}; delete that folder to rebuild the network and demand)"
             ) from None
+        if marker is not None:
+            with contextlib.suppress(OSError):
+                marker.touch()
 
     def _start_libsumo(self, args: list[str]) -> None:
         try:
@@ -467,51 +494,57 @@ class SumoBackend:
         return view
 
     def _read(self, c: Any) -> EgoView:
-        assert self._spec is not None
+        spec = self._spec
+        assert spec is not None
         tc, veh = self._tc, c.vehicle
         sub = veh.getSubscriptionResults(EGO_ID)
-        if not sub or tc.VAR_POSITION not in sub:
-            sub = {
-                tc.VAR_POSITION: veh.getPosition(EGO_ID),
-                tc.VAR_SPEED: veh.getSpeed(EGO_ID),
-                tc.VAR_ACCELERATION: veh.getAcceleration(EGO_ID),
-                tc.VAR_LANE_INDEX: veh.getLaneIndex(EGO_ID),
-                tc.VAR_ROAD_ID: veh.getRoadID(EGO_ID),
-                tc.VAR_FUELCONSUMPTION: veh.getFuelConsumption(EGO_ID),
-                tc.VAR_SLOPE: veh.getSlope(EGO_ID),
-                tc.VAR_DISTANCE: veh.getDistance(EGO_ID),
-                tc.VAR_WAITING_TIME: veh.getWaitingTime(EGO_ID),
-                tc.VAR_LEADER: veh.getLeader(EGO_ID, self._spec.sensor_range_m + 10.0),
-            }
-        x_m = float(sub[tc.VAR_POSITION][0])
-        lane = int(sub[tc.VAR_LANE_INDEX])
-        road = str(sub[tc.VAR_ROAD_ID])
-        speed = float(sub[tc.VAR_SPEED])
-        ego_len = self._spec.vehicle.length_m
-        rng = self._spec.sensor_range_m
+        if sub and tc.VAR_POSITION in sub:
+            x_m = float(sub[tc.VAR_POSITION][0])
+            lane = int(sub[tc.VAR_LANE_INDEX])
+            road = str(sub[tc.VAR_ROAD_ID])
+            speed = float(sub[tc.VAR_SPEED])
+            accel = float(sub[tc.VAR_ACCELERATION])
+            waiting_s = float(sub[tc.VAR_WAITING_TIME])
+            fuel_mg_s = float(sub[tc.VAR_FUELCONSUMPTION])
+            slope_deg = float(sub[tc.VAR_SLOPE])
+            distance_m = float(sub[tc.VAR_DISTANCE])
+            leader = sub.get(tc.VAR_LEADER)
+        else:
+            x_m = float(veh.getPosition(EGO_ID)[0])
+            lane = int(veh.getLaneIndex(EGO_ID))
+            road = str(veh.getRoadID(EGO_ID))
+            speed = float(veh.getSpeed(EGO_ID))
+            accel = float(veh.getAcceleration(EGO_ID))
+            waiting_s = float(veh.getWaitingTime(EGO_ID))
+            fuel_mg_s = float(veh.getFuelConsumption(EGO_ID))
+            slope_deg = float(veh.getSlope(EGO_ID))
+            distance_m = float(veh.getDistance(EGO_ID))
+            leader = veh.getLeader(EGO_ID, spec.sensor_range_m + 10.0)
+        ego_len = spec.vehicle.length_m
+        rng = spec.sensor_range_m
         extra: dict[str, float] = {
-            "slope_deg": float(sub[tc.VAR_SLOPE]),
-            "sumo_distance_m": float(sub[tc.VAR_DISTANCE]),
-            "waiting_s": float(sub[tc.VAR_WAITING_TIME]),
+            "slope_deg": slope_deg,
+            "sumo_distance_m": distance_m,
+            "waiting_s": waiting_s,
         }
         lead = None
-        leader = sub.get(tc.VAR_LEADER)
         if leader and leader[0]:
-            lead = self._other(c, leader[0], x_m, ego_len, ahead=True)
-            if lead is not None and lead.gap_m > rng:
-                lead = None
-            if lead is not None:
-                extra["lead_erratic"] = float(self._is_erratic(c, lead.id))
-        neighbours: dict[int, OtherVehicle | None] = {}
-        for mode in (0, 1, 2, 3):  # bit 0: right (else left); bit 1: leaders (else followers)
-            best: OtherVehicle | None = None
-            side_ok = (lane + 1 < self.network.lanes_per_direction) if not mode & 1 else lane > 0
-            if side_ok and not road.startswith(":"):
-                for vid, _dist in veh.getNeighbors(EGO_ID, mode):
-                    other = self._other(c, vid, x_m, ego_len, ahead=bool(mode & 2))
-                    if other.gap_m <= rng and (best is None or other.gap_m < best.gap_m):
-                        best = other
-            neighbours[mode] = best
+            vid = leader[0]
+            length, v2v, erratic = self._static(veh, vid)
+            gap = (float(veh.getPosition(vid)[0]) - length) - x_m
+            if gap <= rng:
+                lead = OtherVehicle(vid, gap, float(veh.getSpeed(vid)), float(veh.getAcceleration(vid)), v2v)
+                extra["lead_erratic"] = float(erratic)
+        if spec.read_neighbours and not road.startswith(":"):
+            n_lanes = self.network.lanes_per_direction
+            left = lane + 1 < n_lanes
+            right = lane > 0
+            left_follower = self._neighbour(veh, 0, x_m, ego_len, rng) if left else None
+            right_follower = self._neighbour(veh, 1, x_m, ego_len, rng) if right else None
+            left_leader = self._neighbour(veh, 2, x_m, ego_len, rng) if left else None
+            right_leader = self._neighbour(veh, 3, x_m, ego_len, rng) if right else None
+        else:
+            left_follower = right_follower = left_leader = right_leader = None
         if self._lc_target is not None and (lane == self._lc_target or self._t_s > self._lc_until_s):
             self._lc_target = None
         return EgoView(
@@ -520,66 +553,119 @@ class SumoBackend:
             arrived=False,
             s_m=x_m,
             speed_mps=speed,
-            accel_mps2=float(sub[tc.VAR_ACCELERATION]),
+            accel_mps2=accel,
             lane_index=lane,
             lead=lead,
-            left_leader=neighbours[2],
-            left_follower=neighbours[0],
-            right_leader=neighbours[3],
-            right_follower=neighbours[1],
+            left_leader=left_leader,
+            left_follower=left_follower,
+            right_leader=right_leader,
+            right_follower=right_follower,
             signals=self._signals(c, veh.getNextTLS(EGO_ID), x_m),
-            junction_clear=self._junction_clear(c, road, float(sub[tc.VAR_WAITING_TIME])),
-            fuel_rate_hbefa_g_s=float(sub[tc.VAR_FUELCONSUMPTION]) / 1000.0,
+            junction_clear=self._junction_clear(c, road, waiting_s),
+            fuel_rate_hbefa_g_s=fuel_mg_s / 1000.0,
             collisions=self._collisions,
             lane_changing=self._lc_target is not None,
             extra=extra,
         )
 
-    def _other(self, c: Any, vid: str, x_ego_m: float, ego_len_m: float, ahead: bool) -> OtherVehicle:
-        veh = c.vehicle
+    def _static(self, veh: Any, vid: str) -> tuple[float, bool, bool]:
+        """(length [m], V2V, erratic) of a vehicle, read from SUMO once."""
+        got = self._static_of.get(vid)
+        if got is None:
+            info = dm.TRAFFIC_VTYPES.get(self._vtype_of.get(vid) or veh.getTypeID(vid))
+            got = (
+                float(veh.getLength(vid)),
+                bool(info.v2v) if info is not None else False,
+                bool(info is not None and info.erratic),
+            )
+            self._static_of[vid] = got
+        return got
+
+    def _neighbour(
+        self, veh: Any, mode: int, x_ego_m: float, ego_len_m: float, rng_m: float
+    ) -> OtherVehicle | None:
+        """The nearest vehicle within range of SUMO's ``getNeighbors(ego, mode)`` (bit 0: right, else left;
+        bit 1: leaders, else followers)."""
+        best: OtherVehicle | None = None
+        for vid, _dist in veh.getNeighbors(EGO_ID, mode):
+            other = self._other(veh, vid, x_ego_m, ego_len_m, ahead=bool(mode & 2))
+            if other.gap_m <= rng_m and (best is None or other.gap_m < best.gap_m):
+                best = other
+        return best
+
+    def _other(self, veh: Any, vid: str, x_ego_m: float, ego_len_m: float, ahead: bool) -> OtherVehicle:
+        length, v2v, _erratic = self._static(veh, vid)
         x = float(veh.getPosition(vid)[0])
-        gap = (x - float(veh.getLength(vid))) - x_ego_m if ahead else (x_ego_m - ego_len_m) - x
-        vtype = self._vtype_of.get(vid) or veh.getTypeID(vid)
-        info = dm.TRAFFIC_VTYPES.get(vtype)
+        gap = (x - length) - x_ego_m if ahead else (x_ego_m - ego_len_m) - x
         return OtherVehicle(
             id=vid,
             gap_m=gap,
             speed_mps=float(veh.getSpeed(vid)),
             accel_mps2=float(veh.getAcceleration(vid)),
-            v2v=bool(info.v2v) if info is not None else False,
+            v2v=v2v,
         )
-
-    def _is_erratic(self, c: Any, vid: str) -> bool:
-        info = dm.TRAFFIC_VTYPES.get(self._vtype_of.get(vid) or c.vehicle.getTypeID(vid))
-        return bool(info is not None and info.erratic)
 
     def _signals(self, c: Any, next_tls: Any, x_m: float) -> tuple[SignalView, ...]:
         """The signals ahead (SUMO's ``getNextTLS``); distances are horizontal, like ``s_m``."""
         out = []
         tls = c.trafficlight
+        memo = self._signal_memo
+        t_s = self._t_s
+        timing = self._tls_timing
         for tls_id, link_index, dist, state_char in next_tls:
-            state = _SIGNAL_STATE.get(state_char, "R")
-            prog = self._link_program(c, tls_id, int(link_index))
-            next_switch = float(tls.getNextSwitch(tls_id))
-            phase = int(tls.getPhase(tls_id))
-            n = len(prog.durations_s)
-            if n and next_switch <= self._t_s + 1e-6:
-                # SUMO switches a light at the start of the step that begins at the switch time: the state the
-                # ego
-                # meets over the next step is already the next phase's (so the view equals
-                # Signal.state_at(t)).
-                phase = (phase + 1) % n
-                state = prog.states[phase]
-                next_switch += prog.durations_s[phase]
-            if n and prog.states[phase % n] == state:
-                for k in range(1, n):
-                    if prog.states[(phase + k) % n] != state:
-                        break
-                    next_switch += prog.durations_s[(phase + k) % n]
-            stop_line = self._stop_line_m.get(str(tls_id))
+            known = timing.get(tls_id)
+            if known is not None and t_s + 1e-6 < known[0]:
+                raw_switch, raw_phase = known[1], known[2]
+            else:
+                raw_switch = tls.getNextSwitch(tls_id)
+                raw_phase = tls.getPhase(tls_id)
+                if self._fixed_time(c, tls_id):
+                    # a fixed-time program keeps its phase and next switch until that switch
+                    timing[tls_id] = (float(raw_switch), raw_switch, raw_phase)
+            # what follows depends on the time only through whether the switch is pending now
+            key = (tls_id, link_index, state_char, raw_switch, raw_phase, float(raw_switch) <= t_s + 1e-6)
+            got = memo.get(key)
+            if got is None:
+                got = memo[key] = self._signal_state(c, tls_id, link_index, state_char, raw_switch, raw_phase)
+            sid, state, next_switch, program = got
+            stop_line = self._stop_line_m.get(sid)
             distance = stop_line - x_m if stop_line is not None else float(dist)
-            out.append(SignalView(str(tls_id), distance, state, next_switch, prog.program))
+            out.append(SignalView(sid, distance, state, next_switch, program))
         return tuple(out)
+
+    def _signal_state(
+        self, c: Any, tls_id: Any, link_index: Any, state_char: str, raw_switch: Any, raw_phase: Any
+    ) -> tuple[str, SignalState, float, SignalProgram | None]:
+        """(signal id, state, absolute end of the state, program) of one link of a TLS now."""
+        state = _SIGNAL_STATE.get(state_char, "R")
+        prog = self._link_program(c, tls_id, int(link_index))
+        next_switch = float(raw_switch)
+        phase = int(raw_phase)
+        n = len(prog.durations_s)
+        if n and next_switch <= self._t_s + 1e-6:
+            # SUMO switches a light at the start of the step that begins at the switch time: the state the ego
+            # meets over the next step is already the next phase's (so the view equals Signal.state_at(t)).
+            phase = (phase + 1) % n
+            state = prog.states[phase]
+            next_switch += prog.durations_s[phase]
+        if n and prog.states[phase % n] == state:
+            for k in range(1, n):
+                if prog.states[(phase + k) % n] != state:
+                    break
+                next_switch += prog.durations_s[(phase + k) % n]
+        return str(tls_id), state, next_switch, prog.program
+
+    def _fixed_time(self, c: Any, tls_id: str) -> bool:
+        """Whether a TLS runs a fixed-time ("static") program (not in the GUI, where a user may change it)."""
+        fixed = self._tls_fixed.get(tls_id)
+        if fixed is None:
+            tls = c.trafficlight
+            program_id = tls.getProgram(tls_id)
+            logics = [lg for lg in tls.getAllProgramLogics(tls_id) if lg.programID == program_id]
+            spec = self._spec
+            fixed = bool(logics) and int(logics[0].type) == 0 and spec is not None and not spec.gui
+            self._tls_fixed[tls_id] = fixed
+        return fixed
 
     def _link_program(self, c: Any, tls_id: str, link_index: int) -> _LinkProgram:
         """The active program of a TLS for one link, from SUMO's own definition (cached, being static)."""
@@ -652,6 +738,33 @@ def _rng_count(lane_count: int) -> int:
     """SUMO's random streams: at least one per lane (SUMO's default 64 makes distant lanes share a stream, so
     a different ego would perturb the random driver behaviour of traffic it never meets)."""
     return max(64, 1 << math.ceil(math.log2(2 * lane_count)))
+
+
+def _read_departs(path: Path) -> dict[str, float] | None:
+    """The cached scheduled departures (vehicle id -> time [s]), ``None`` if missing or unreadable."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or not all(isinstance(t, float | int) for t in data.values()):
+        return None
+    return {str(k): float(t) for k, t in data.items()}
+
+
+def _checked_marker(args: list[str], net: SumoNetwork) -> Path | None:
+    """The marker file of a command line whose inputs passed the check (``None`` if an input is missing)."""
+    files: list[str] = []
+    for flag, value in itertools.pairwise(args):
+        if flag in ("--net-file", "--route-files", "--additional-files"):
+            files += value.split(",")
+    stats: list[tuple[str, int, int]] = []
+    for name in files:
+        try:
+            st = Path(name).stat()
+        except OSError:
+            return None
+        stats.append((name, st.st_size, st.st_mtime_ns))
+    return net.folder / f".checked-{_digest({'args': args[1:], 'files': stats})}"
 
 
 def _digest(data: object) -> str:

@@ -64,3 +64,16 @@ def test_a_worker_with_other_code_refuses_the_run() -> None:
     assert "not the sweep's (0123456789abcdef)" in outcome.error
     assert outcome.metrics == {}
     assert run_task(task).status == "ok"
+
+
+def test_a_folder_without_a_code_fingerprint_is_not_resumed(tmp_path: Path) -> None:
+    """Runs written before fingerprints were recorded cannot be told apart from runs of other code."""
+    out = tmp_path / "out"
+    run_sweep(_spec(), out, workers=1, progress=False)
+    meta = json.loads((out / SWEEP_JSON).read_text())
+    del meta["code_fingerprint"]
+    (out / SWEEP_JSON).write_text(json.dumps(meta))
+    with pytest.raises(UsageError, match="did not record its code fingerprint"):
+        run_sweep(_spec(), out, workers=1, progress=False)
+    (out / RUNS_CSV).write_text((out / RUNS_CSV).read_text().splitlines()[0] + "\n")  # header only: no runs
+    assert run_sweep(_spec(), out, workers=1, progress=False).n_ok == 1

@@ -118,8 +118,10 @@ def test_eco_cacc_answers_a_sustained_braking_from_the_corridor_middle() -> None
     run = follow(mode, "stop_and_go", t_end_s=25.0)
     ego = run["ego"]
     assert ego.gap_m[0] == pytest.approx(mode.desired_gap_m(EGO_SPEED_MPS), abs=0.01)
-    k_brake = int(np.argmax(ego.accel_mps2 < -0.5))
-    assert 0.1 * k_brake < 5.0 + 1.5  # the lead starts braking at t = 5 s
+    braking = ego.accel_mps2 < -0.5
+    assert braking.any()
+    t_brake = 0.1 * int(np.argmax(braking))
+    assert 5.0 <= t_brake < 5.0 + 1.5  # the lead starts braking at t = 5 s
     assert not ego.overridden.any()
     assert ego.min_gap_m > 2.5
 
@@ -132,6 +134,41 @@ def test_eco_cacc_does_not_start_its_filter_from_a_stale_message() -> None:
     fresh.update(observation(20.0, LeadVehicle("a", 30.0, 20.0, 3.0, 0.1)))
     assert stale.filtered_lead_accel_mps2 == pytest.approx(0.0, abs=1e-12)
     assert fresh.filtered_lead_accel_mps2 == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize("mode_name", ["cacc", "eco_cacc"])
+def test_following_again_behind_the_same_lead_starts_afresh(mode_name: str) -> None:
+    """Car following ends (the mode is not called for 30 s) and begins again behind the same lead, now stopped:
+    slowed down meanwhile: the command is that of a mode that never saw the lead (no stale filter state)."""
+    from ecodrive.modes.cacc import CaccParams
+
+    params = CaccParams(feedforward_lag_s=0.9, feedforward_gain=1.0)
+    make = {
+        "cacc": lambda: CaccMode(CONTROLLER, VEHICLE, params),
+        "eco_cacc": lambda: EcoCaccMode(CONTROLLER, VEHICLE),
+    }[mode_name]
+    seen, fresh = make(), make()
+    for k in range(30):
+        seen.update(observation(20.0, LeadVehicle("a", 30.0, 20.0, -3.0, 0.1), t_s=0.1 * k))
+    # a situation where the stale state would change the command (not saturated, not cruise-limited)
+    later_lead = {
+        "cacc": LeadVehicle("a", 9.5, 5.0, 0.0, 0.1),
+        "eco_cacc": LeadVehicle("a", 30.0, 0.0, 0.0, 0.1),
+    }
+    later = observation(6.0, later_lead[mode_name], t_s=33.0)
+    assert seen.update(later).accel_mps2 == pytest.approx(fresh.update(later).accel_mps2, abs=1e-9)
+
+
+def test_eco_cacc_answers_a_braking_beyond_comfort_at_once() -> None:
+    """A lead braking at -3 m/s^2 (beyond the 2 m/s^2 comfort limit) from the corridor's near edge: Eco-CACC
+    brakes at its comfort limit within 0.5 s instead of waiting for its 1.6 s filter, and never touches the lead."""
+    mode = EcoCaccMode(CONTROLLER, VEHICLE)
+    gap = mode.near_gap_m(EGO_SPEED_MPS)
+    lead = [Scripted("lead", lambda t: -3.0 if t >= 5.0 else 0.0, EGO_SPEED_MPS, s_m=gap + VEHICLE.length_m)]
+    ego = simulate(lead, [Controlled("ego", mode, EGO_SPEED_MPS, 0.0)], 20.0, None, 0)["ego"]
+    t_full = 0.1 * int(np.argmax(ego.accel_mps2 <= -CONTROLLER.comfort_decel_mps2 + 1e-9))
+    assert 5.0 <= t_full <= 5.5
+    assert ego.min_gap_m > 1.9
 
 
 def test_eco_cacc_corridor_must_not_be_empty() -> None:

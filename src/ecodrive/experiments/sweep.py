@@ -482,6 +482,11 @@ def _check_invariants(out_dir: Path, spec: SweepSpec) -> None:
             old = None
         if isinstance(old, dict):
             changed = [k for k in meta if k in old and old[k] != meta[k]]
+            if "code_fingerprint" not in old and _has_runs(out_dir / RUNS_CSV):
+                raise UsageError(
+                    f"{out_dir} holds runs of an ecodrive that did not record its code fingerprint: they may "
+                    "come from other code and are not comparable; use another --out folder"
+                )
             if changed:
                 what = ", ".join(f"{k} {old[k]!r} -> {meta[k]!r}" for k in changed)
                 why = (
@@ -493,6 +498,15 @@ def _check_invariants(out_dir: Path, spec: SweepSpec) -> None:
                     f"{out_dir} holds a sweep with another {what}{why}: use another --out folder"
                 )
     write_json(path, meta)
+
+
+def _has_runs(runs_csv: Path) -> bool:
+    """Whether a run log holds at least one run (a line after its header)."""
+    try:
+        with runs_csv.open(encoding="utf-8") as fh:
+            return sum(1 for line, _ in zip(fh, range(2), strict=False) if line.strip()) > 1
+    except OSError:
+        return False
 
 
 def _progress(enabled: bool) -> Any:

@@ -97,6 +97,11 @@ class CaccParams:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
 
 
+REENGAGE_AFTER_PERIODS = 1.5
+"""A mode not called for longer than this many control periods starts afresh on its next call (per-lead filters
+and the feed-forward state reset; the cooperation weight keeps ramping with the elapsed time) [-]."""
+
+
 def v2v_accel_mps2(lead: LeadVehicle, max_age_s: float) -> float | None:
     """The lead's V2V acceleration if present and fresh, else ``None`` [m/s^2]."""
     if lead.accel_mps2 is None or lead.v2v_age_s > max_age_s:
@@ -152,6 +157,11 @@ class CaccMode:
         )
         self._last_t_s = obs.t_s
         p = self.params
+        if dt > REENGAGE_AFTER_PERIODS * self.controller.control_period_s:
+            # not called for a while (car following ended and began again): whatever the lead's id, its
+            # filtered state is stale, so start as with a new lead
+            self._lead_id = None
+            self._ff_state = None
         if lead.id != self._lead_id:
             self._lead_id = lead.id
             self._grace_until_s = obs.t_s + p.max_v2v_age_s

@@ -37,6 +37,7 @@ it brakes harder. Without V2V the cooperation weight ramps the near edge and the
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 from ecodrive.control.observation import LeadVehicle, Observation
@@ -130,6 +131,11 @@ class EcoCaccParams:
     its filtered deceleration and the ego its speed, so that a lead braking for good is answered within about
     a second even from the corridor's middle (a lead braking at 2 m/s^2 from 20 m/s is then followed to a stop
     without the safety layer); 3 s is the time gap plus the filter's lag, about [s]."""
+    sustained_brake_window_s: float = 0.5
+    """A lead whose V2V acceleration averaged over this window is below the comfort deceleration brakes for
+    real: Eco-CACC then uses that average instead of the filtered value (which lags by 1.6 s). Half a second
+    averages out a Krauss driver's per-step dawdling (random speed losses, each followed by re-acceleration)
+    and still answers a hard braking within 0.5 s [s]."""
     guard_ttc_s: float = 4.0
     """Below this raw time to collision the plain CACC law takes over when it brakes harder: 4 s is the usual
     critical-TTC threshold of collision warning studies (van der Horst & Hogema 1993) [s]."""
@@ -137,7 +143,7 @@ class EcoCaccParams:
     def __post_init__(self) -> None:
         if self.filter_order not in (1, 2):
             raise ValueError(f"filter_order must be 1 or 2, got {self.filter_order!r}")
-        for name in ("cutoff_hz", "far_time_gap_s", "speed_gain_per_s"):
+        for name in ("cutoff_hz", "far_time_gap_s", "speed_gain_per_s", "sustained_brake_window_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
         for name in ("centre_gain_per_s2", "guard_ttc_s"):
@@ -148,6 +154,13 @@ class EcoCaccParams:
                 f"far_time_gap_s ({self.far_time_gap_s:g} s) must exceed the CACC time gap "
                 f"({self.cacc.time_gap_s:g} s): the corridor would be empty"
             )
+
+
+def lead_travel_m(speed_mps: float, accel_mps2: float, horizon_s: float) -> float:
+    """Distance a lead covers in ``horizon_s`` at a constant acceleration, standing still once stopped [m]."""
+    if accel_mps2 < 0.0 and speed_mps + accel_mps2 * horizon_s < 0.0:
+        return speed_mps * speed_mps / (-2.0 * accel_mps2)
+    return max(0.0, speed_mps * horizon_s + 0.5 * accel_mps2 * horizon_s * horizon_s)
 
 
 class EcoCaccMode(CaccMode):
@@ -169,6 +182,8 @@ class EcoCaccMode(CaccMode):
         self._accel_filter = LowPassFilter(self.eco.cutoff_hz, dt, self.eco.filter_order)
         self._speed_filter = LowPassFilter(self.eco.cutoff_hz, dt, 1)
         self._prev_lead: tuple[float, float] | None = None
+        n_recent = max(1, round(self.eco.sustained_brake_window_s / dt))
+        self._recent_lead_accel: deque[float] = deque(maxlen=n_recent)
 
     def reset(self) -> None:
         """Forget the lead, its filters and the cooperation weight."""
@@ -176,12 +191,14 @@ class EcoCaccMode(CaccMode):
         self._accel_filter.initialised = False
         self._speed_filter.initialised = False
         self._prev_lead = None
+        self._recent_lead_accel.clear()
 
     def _new_lead(self, obs: Observation, lead: LeadVehicle) -> None:
         a_fresh = v2v_accel_mps2(lead, self.params.max_v2v_age_s)  # a stale message says nothing of now
         self._accel_filter.reset(a_fresh if a_fresh is not None else 0.0)
         self._speed_filter.reset(lead.speed_mps)
         self._prev_lead = None
+        self._recent_lead_accel.clear()
 
     def near_gap_m(self, speed_mps: float) -> float:
         """The corridor's near edge, CACC's gap at the current cooperation weight [m]."""
@@ -232,14 +249,29 @@ class EcoCaccMode(CaccMode):
         a = eco.speed_gain_per_s * (v_lead_filtered - v) + eco.centre_gain_per_s2 * (
             lead.gap_m - 0.5 * (near + far)
         )
-        ff_filtered = self.feedforward_accel_mps2(None if a_lead_mps2 is None else a_filtered)
+        # the lead's acceleration as Eco-CACC uses it: filtered, except a braking beyond the comfort limit
+        # sustained over the last sustained_brake_window_s (a real stop, not a driver's momentary dawdling),
+        # which is no fluctuation to ride through and is taken as it comes
+        a_lead_used = None
+        if a_lead_mps2 is not None:
+            a_lead_used = a_filtered
+            recent = self._recent_lead_accel
+            recent.append(a_lead_mps2)
+            sustained = sum(recent) / len(recent)
+            if sustained < -self.controller.comfort_decel_mps2:
+                a_lead_used = min(a_filtered, sustained)
+        else:
+            self._recent_lead_accel.clear()
+        ff_used = self.feedforward_accel_mps2(a_lead_used)
         a_near = follow_accel_mps2(lead.gap_m - near, dv, k_gap, k_speed, k_closing)
-        # the gap a few seconds ahead if the lead keeps its filtered acceleration and the ego its speed
-        t_p = eco.preview_s
-        a_lead_slow = a_filtered if a_lead_mps2 is not None else 0.0
-        gap_ahead = lead.gap_m + dv * t_p + 0.5 * min(0.0, a_lead_slow) * t_p * t_p
+        # the gap preview_s ahead if the lead keeps that deceleration (until it stops) and the ego its speed
+        gap_ahead = (
+            lead.gap_m
+            + lead_travel_m(lead.speed_mps, min(0.0, a_lead_used or 0.0), eco.preview_s)
+            - (v * eco.preview_s)
+        )
         a_preview = follow_accel_mps2(gap_ahead - near, dv, k_gap, k_speed, k_closing)
-        a += min(0.0, min(a_near, a_preview) + ff_filtered)
+        a += min(0.0, min(a_near, a_preview) + ff_used)
         a += max(
             0.0,
             follow_accel_mps2(

@@ -1,9 +1,10 @@
 """Which ecodrive code produced a result: a fingerprint of the installed package's source.
 
 A sweep's runs are only comparable when the same code produced them. The fingerprint is a SHA-256 over the
-package's Python sources and built-in scenario files (paths and contents), so any edit, upgrade or checkout
-changes it, and two processes (a sweep and its workers, possibly on other machines of a Dask cluster) can tell
-whether they run the same code.
+package's Python sources and built-in scenario files (paths and contents) as found on disk when first asked,
+so any edit, upgrade or checkout of ecodrive changes it, and two processes (a sweep and its workers, possibly on
+other machines of a Dask cluster) can tell whether they run the same ecodrive. It does not cover the
+dependencies (SUMO, numpy, ...); of those, the project's requirements pin only SUMO's version (1.28.*).
 """
 
 from __future__ import annotations

@@ -65,9 +65,11 @@ class CaccParams:
     0.8 keeps |G| <= 1 at every frequency for h = 0.9-1.1 s (see the module docstring) [-]."""
     feedforward_lag_s: float = 0.0
     """Time constant of a first-order filter on the fed-forward V2V acceleration. 0 (the default) is the paper's
-    CACC, which "used the lead vehicle acceleration without filtering it" (sec. 5); setting it to the time gap
-    gives the feed-forward filter 1 / (1 + h s) of the string-stable CACC of Naus et al. (2010) and Ploeg et al.
-    (2011), an alternative kept for comparison (use it with ``feedforward_gain = 1``) [s]."""
+    CACC, which "used the lead vehicle acceleration without filtering it" (sec. 5); set to the time gap it
+    approximates the feed-forward filter 1 / (1 + h s) of the string-stable CACC of Naus et al. (2010) and
+    Ploeg et al. (2011), an alternative kept for comparison (use it with ``feedforward_gain = 1``). Theirs
+    filters the lead's *desired* acceleration (its controller's input); here it filters the lead's realised
+    acceleration as received over V2V. Eco-CACC has its own filters and ignores it [s]."""
     cruise_gain_per_s: float = 0.4
     """k_cruise of the speed-control regime (as ACC) [1/s]."""
     max_v2v_age_s: float = 0.5

@@ -7,8 +7,9 @@ with a spacing corridor that V2V makes safe:
 
 - the corridor spans the gaps between CACC's (``near(v) = d0 + h v``, the CACC time gap ``h`` with V2V) and a
   loose ACC-like gap (``far(v) = d0_acc + h_far v``, ``h_far`` = 2.0 s);
-- inside it the gap is not regulated: the ego tracks the lead's speed through a low-pass filter (cut-off
-  ``cutoff_hz``, the lead's filtered acceleration integrated), with a weak pull towards the corridor's middle::
+- inside it the gap is not regulated: the ego tracks the lead's speed through a first-order low-pass filter
+  (cut-off ``cutoff_hz``), with a weak pull towards the corridor's middle (this term acts everywhere; inside
+  the corridor it is the only one)::
 
       a_in = k_v (lowpass(v_lead) - v) + k_c (gap - (near + far) / 2)
 
@@ -19,7 +20,10 @@ with a spacing corridor that V2V makes safe:
       a = a_in + min(0, cacc(gap - near) + k_ff lowpass(a_lead)) + max(0, acc(gap - far))
 
   where ``cacc(e) = k_gap e + k_speed dv`` is also evaluated on the gap expected ``preview_s`` ahead (the lead
-  keeping its filtered deceleration) and the lower of the two is used: a sustained braking is answered early.
+  keeping its filtered deceleration until it stops) and the lower of the two is used: a sustained braking is
+  answered early. A lead braking harder than the comfort deceleration on average over
+  ``sustained_brake_window_s`` is taken at that average instead of the filtered value (a real stop is no
+  fluctuation to ride through).
 
 A lead oscillating by A [m/s] at angular frequency w moves the gap by only A / w (1.2 m for +-1.5 m/s at a 5 s
 period), far less than the corridor's width (0.9 s x v, 18 m at 20 m/s): the ego holds the lead's mean speed and
@@ -31,7 +35,11 @@ MPC eco-following (e.g. Kamal et al. 2013, IEEE T-ITS 14(2)).
 
 Filtering must not slow the reaction to a real stop: when the raw time to collision (gap over closing speed)
 falls below ``guard_ttc_s``, the plain CACC law (raw V2V acceleration, gap error to ``near``) takes over whenever
-it brakes harder. Without V2V the cooperation weight ramps the near edge and the gains to the ACC's, as in CACC.
+it brakes harder (the command is continuous everywhere except at this switch). Without V2V the cooperation
+weight ramps the near edge and the gains to the ACC's, as in CACC. The comfort clamp is the mode's limit: a lead
+braking harder than it for long is left to the safety layer (:mod:`ecodrive.control.safety`), which brakes
+later and harder from Eco-CACC's longer gaps than from CACC's (about -6.7 against -4.7 m/s^2 behind a lead
+braking at -3 m/s^2 from 20 m/s, both without contact).
 """
 
 from __future__ import annotations

@@ -159,16 +159,19 @@ def test_following_again_behind_the_same_lead_starts_afresh(mode_name: str) -> N
     assert seen.update(later).accel_mps2 == pytest.approx(fresh.update(later).accel_mps2, abs=1e-9)
 
 
-def test_eco_cacc_answers_a_braking_beyond_comfort_at_once() -> None:
+def test_eco_cacc_answers_a_braking_beyond_comfort_within_a_second() -> None:
     """A lead braking at -3 m/s^2 (beyond the 2 m/s^2 comfort limit) from the corridor's near edge: Eco-CACC
-    brakes at its comfort limit within 0.5 s instead of waiting for its 1.6 s filter, and never touches the lead."""
+    brakes at its comfort limit within 0.8 s (the preview of the filtered deceleration; CACC takes 0.2 s), and
+    the safety layer ends the stop without contact."""
     mode = EcoCaccMode(CONTROLLER, VEHICLE)
     gap = mode.near_gap_m(EGO_SPEED_MPS)
     lead = [Scripted("lead", lambda t: -3.0 if t >= 5.0 else 0.0, EGO_SPEED_MPS, s_m=gap + VEHICLE.length_m)]
     ego = simulate(lead, [Controlled("ego", mode, EGO_SPEED_MPS, 0.0)], 20.0, None, 0)["ego"]
-    t_full = 0.1 * int(np.argmax(ego.accel_mps2 <= -CONTROLLER.comfort_decel_mps2 + 1e-9))
-    assert 5.0 <= t_full <= 5.5
+    full = ego.accel_mps2 <= -CONTROLLER.comfort_decel_mps2 + 1e-9
+    assert full.any()
+    assert 5.0 <= 0.1 * int(np.argmax(full)) <= 5.8
     assert ego.min_gap_m > 1.9
+    assert float(np.nanmin(ego.accel_mps2)) >= -VEHICLE.max_brake_decel_mps2 - 1e-9
 
 
 def test_eco_cacc_corridor_must_not_be_empty() -> None:

@@ -21,9 +21,7 @@ with a spacing corridor that V2V makes safe:
 
   where ``cacc(e) = k_gap e + k_speed dv`` is also evaluated on the gap expected ``preview_s`` ahead (the lead
   keeping its filtered deceleration until it stops) and the lower of the two is used: a sustained braking is
-  answered early. A lead braking harder than the comfort deceleration on average over
-  ``sustained_brake_window_s`` is taken at that average instead of the filtered value (a real stop is no
-  fluctuation to ride through).
+  answered early.
 
 A lead oscillating by A [m/s] at angular frequency w moves the gap by only A / w (1.2 m for +-1.5 m/s at a 5 s
 period), far less than the corridor's width (0.9 s x v, 18 m at 20 m/s): the ego holds the lead's mean speed and
@@ -45,7 +43,6 @@ braking at -3 m/s^2 from 20 m/s, both without contact).
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 from ecodrive.control.observation import LeadVehicle, Observation
@@ -139,11 +136,6 @@ class EcoCaccParams:
     its filtered deceleration and the ego its speed, so that a lead braking for good is answered within about
     a second even from the corridor's middle (a lead braking at 2 m/s^2 from 20 m/s is then followed to a stop
     without the safety layer); 3 s is the time gap plus the filter's lag, about [s]."""
-    sustained_brake_window_s: float = 0.5
-    """A lead whose V2V acceleration averaged over this window is below the comfort deceleration brakes for
-    real: Eco-CACC then uses that average instead of the filtered value (which lags by 1.6 s). Half a second
-    averages out a Krauss driver's per-step dawdling (random speed losses, each followed by re-acceleration)
-    and still answers a hard braking within 0.5 s [s]."""
     guard_ttc_s: float = 4.0
     """Below this raw time to collision the plain CACC law takes over when it brakes harder: 4 s is the usual
     critical-TTC threshold of collision warning studies (van der Horst & Hogema 1993) [s]."""
@@ -151,7 +143,7 @@ class EcoCaccParams:
     def __post_init__(self) -> None:
         if self.filter_order not in (1, 2):
             raise ValueError(f"filter_order must be 1 or 2, got {self.filter_order!r}")
-        for name in ("cutoff_hz", "far_time_gap_s", "speed_gain_per_s", "sustained_brake_window_s"):
+        for name in ("cutoff_hz", "far_time_gap_s", "speed_gain_per_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
         for name in ("centre_gain_per_s2", "guard_ttc_s"):
@@ -190,8 +182,6 @@ class EcoCaccMode(CaccMode):
         self._accel_filter = LowPassFilter(self.eco.cutoff_hz, dt, self.eco.filter_order)
         self._speed_filter = LowPassFilter(self.eco.cutoff_hz, dt, 1)
         self._prev_lead: tuple[float, float] | None = None
-        n_recent = max(1, round(self.eco.sustained_brake_window_s / dt))
-        self._recent_lead_accel: deque[float] = deque(maxlen=n_recent)
 
     def reset(self) -> None:
         """Forget the lead, its filters and the cooperation weight."""
@@ -199,14 +189,12 @@ class EcoCaccMode(CaccMode):
         self._accel_filter.initialised = False
         self._speed_filter.initialised = False
         self._prev_lead = None
-        self._recent_lead_accel.clear()
 
     def _new_lead(self, obs: Observation, lead: LeadVehicle) -> None:
         a_fresh = v2v_accel_mps2(lead, self.params.max_v2v_age_s)  # a stale message says nothing of now
         self._accel_filter.reset(a_fresh if a_fresh is not None else 0.0)
         self._speed_filter.reset(lead.speed_mps)
         self._prev_lead = None
-        self._recent_lead_accel.clear()
 
     def near_gap_m(self, speed_mps: float) -> float:
         """The corridor's near edge, CACC's gap at the current cooperation weight [m]."""
@@ -257,19 +245,7 @@ class EcoCaccMode(CaccMode):
         a = eco.speed_gain_per_s * (v_lead_filtered - v) + eco.centre_gain_per_s2 * (
             lead.gap_m - 0.5 * (near + far)
         )
-        # the lead's acceleration as Eco-CACC uses it: filtered, except a braking beyond the comfort limit
-        # sustained over the last sustained_brake_window_s (a real stop, not a driver's momentary dawdling),
-        # which is no fluctuation to ride through and is taken as it comes
-        a_lead_used = None
-        if a_lead_mps2 is not None:
-            a_lead_used = a_filtered
-            recent = self._recent_lead_accel
-            recent.append(a_lead_mps2)
-            sustained = sum(recent) / len(recent)
-            if sustained < -self.controller.comfort_decel_mps2:
-                a_lead_used = min(a_filtered, sustained)
-        else:
-            self._recent_lead_accel.clear()
+        a_lead_used = None if a_lead_mps2 is None else a_filtered
         ff_used = self.feedforward_accel_mps2(a_lead_used)
         a_near = follow_accel_mps2(lead.gap_m - near, dv, k_gap, k_speed, k_closing)
         # the gap preview_s ahead if the lead keeps that deceleration (until it stops) and the ego its speed

@@ -16,10 +16,11 @@ both cases and the paired reduction of CACC against ACC with its 95 % confidence
 from __future__ import annotations
 
 import argparse
-import math
 import multiprocessing as mp
 import statistics
 from concurrent.futures import ProcessPoolExecutor
+
+from ecodrive.experiments.stats import mean_ci
 
 CONDITIONS = ("paper", "ff-filter", "no-dawdling")
 
@@ -53,26 +54,6 @@ def one_run(job: tuple[str, str, int]) -> tuple[str, str, int, float, float]:
     return condition, case_name, seed, float(result.summary["fuel_g"]), float(result.summary["fuel_g_hbefa"])
 
 
-T95 = {
-    2: 12.706,
-    3: 4.303,
-    4: 3.182,
-    5: 2.776,
-    6: 2.571,
-    8: 2.365,
-    10: 2.262,
-    12: 2.201,
-    20: 2.093,
-    30: 2.045,
-}
-"""Two-sided 95 % Student t quantiles by sample size (nearest smaller size is used otherwise)."""
-
-
-def t95(n: int) -> float:
-    """The 95 % Student t quantile for a mean of ``n`` paired differences."""
-    return T95[max(k for k in T95 if k <= n)] if n >= 2 else math.nan
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=6, help="number of traffic seeds")
@@ -93,13 +74,12 @@ def main() -> None:
             red = [
                 100.0 * (fuel[c, "acc", s][k] - fuel[c, "cacc", s][k]) / fuel[c, "acc", s][k] for s in seeds
             ]
-            mean = statistics.fmean(red)
-            half = t95(len(red)) * statistics.stdev(red) / math.sqrt(len(red)) if len(red) > 1 else math.nan
+            ci = mean_ci(red)
             acc = statistics.fmean(fuel[c, "acc", s][k] for s in seeds)
             cacc = statistics.fmean(fuel[c, "cacc", s][k] for s in seeds)
             print(
                 f"  {c:12s} {label}: ACC {acc:7.2f} g  CACC {cacc:7.2f} g  "
-                f"CACC vs ACC {mean:+6.2f} % [{mean - half:+6.2f}, {mean + half:+6.2f}]"
+                f"CACC vs ACC {ci.mean:+6.2f} % [{ci.low:+6.2f}, {ci.high:+6.2f}]"
             )
 
 

@@ -196,19 +196,28 @@ class EcoCaccMode(CaccMode):
         self._speed_filter.reset(lead.speed_mps)
         self._prev_lead = None
 
+    def _edges_m(self, speed_mps: float, time_gap_s: float, standstill_gap_m: float) -> tuple[float, float]:
+        """(near, far) edges of the corridor for the blended CACC time gap and standstill gap [m]."""
+        far_h = max(time_gap_s, self.eco.far_time_gap_s)
+        return (
+            desired_gap_m(speed_mps, time_gap_s, standstill_gap_m),
+            desired_gap_m(speed_mps, far_h, self.params.acc.standstill_gap_m),
+        )
+
     def near_gap_m(self, speed_mps: float) -> float:
         """The corridor's near edge, CACC's gap at the current cooperation weight [m]."""
-        return CaccMode.desired_gap_m(self, speed_mps)
+        h, d0, *_ = self.blended()
+        return self._edges_m(speed_mps, h, d0)[0]
 
     def far_gap_m(self, speed_mps: float) -> float:
         """The corridor's far edge [m]."""
-        h, *_ = self.blended()
-        acc = self.params.acc
-        return desired_gap_m(speed_mps, max(h, self.eco.far_time_gap_s), acc.standstill_gap_m)
+        h, d0, *_ = self.blended()
+        return self._edges_m(speed_mps, h, d0)[1]
 
     def desired_gap_m(self, speed_mps: float) -> float:
         """The gap held behind a lead at a constant speed: the corridor's middle [m]."""
-        return 0.5 * (self.near_gap_m(speed_mps) + self.far_gap_m(speed_mps))
+        h, d0, *_ = self.blended()
+        return 0.5 * sum(self._edges_m(speed_mps, h, d0))
 
     @property
     def filtered_lead_accel_mps2(self) -> float:
@@ -237,10 +246,10 @@ class EcoCaccMode(CaccMode):
         if not self._speed_filter.initialised:
             self._speed_filter.reset(lead.speed_mps)
         v_lead_filtered = self._speed_filter.update(lead.speed_mps)
-        _, _, k_gap, k_speed, k_closing = self.blended()
+        h, d0, k_gap, k_speed, k_closing = self.blended()
         acc, eco = self.params.acc, self.eco
         v = obs.speed_mps
-        near, far = self.near_gap_m(v), self.far_gap_m(v)
+        near, far = self._edges_m(v, h, d0)
         dv = lead.speed_mps - v
         a = eco.speed_gain_per_s * (v_lead_filtered - v) + eco.centre_gain_per_s2 * (
             lead.gap_m - 0.5 * (near + far)

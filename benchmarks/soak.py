@@ -27,9 +27,11 @@ from ecodrive.experiments.faults import (
     SOAK_CASES,
     SOAK_DEMANDS_VEH_PER_HOUR,
     SOAK_ERRATIC_SHARES,
-    FaultRun,
+    all_clean,
     plan_soak_runs,
+    progress_printer,
     run_tasks,
+    summary_line,
     totals,
     write_results,
 )
@@ -61,19 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             sc, args.cases.split(","), args.demands, args.erratic, range(1, args.seeds + 1), args.condition
         )
         t0 = time.perf_counter()
-        done = [0]
-
-        def show(task: FaultRun, row: dict[str, object]) -> None:
-            done[0] += 1
-            bad = {k: row.get(k) for k in ("collisions", "red_light_violations", "stop_sign_violations")}
-            flag = "" if row.get("status") == "ok" else f" FAILED: {row.get('error')}"
-            if not flag and any(v for v in bad.values()):
-                flag = f" {bad}"
-            print(
-                f"[{done[0]}/{len(tasks)}] {task.label()}: {row.get('wall_time_s')} s{flag}", file=sys.stderr
-            )
-
-        rows = run_tasks(tasks, args.workers, show)
+        rows = run_tasks(tasks, args.workers, progress_printer(len(tasks)))
         wall_s = time.perf_counter() - t0
         csv_path, md_path = write_results(
             rows,
@@ -89,13 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"soak: error: {exc}", file=sys.stderr)
         return exc.exit_code
     t = totals(rows)
-    print(
-        f"{int(t['runs'])} runs in {wall_s:.0f} s, {int(t['failed'])} failed; collisions {t['collisions']:g}, "
-        f"red-light violations {t['red_light_violations']:g}, STOP-sign violations "
-        f"{t['stop_sign_violations']:g}; wrote {csv_path} and {md_path}"
-    )
-    clean = t["failed"] == 0 and t["collisions"] == 0 and t["red_light_violations"] == 0
-    return 0 if clean and t["stop_sign_violations"] == 0 else 1
+    print(summary_line(t, wall_s, csv_path, md_path))
+    return 0 if all_clean(t) else 1
 
 
 if __name__ == "__main__":

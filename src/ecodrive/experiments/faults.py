@@ -497,6 +497,20 @@ def totals(rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     }
 
 
+def all_clean(t: Mapping[str, float]) -> bool:
+    """No failed run, no collision, no red-light and no STOP-sign violation in :func:`totals`."""
+    return all(t[k] == 0 for k in ("failed", "collisions", "red_light_violations", "stop_sign_violations"))
+
+
+def summary_line(t: Mapping[str, float], wall_s: float, csv_path: Path, md_path: Path) -> str:
+    """The one-line outcome of a batch of runs (:func:`totals`), printed at the end of a command."""
+    return (
+        f"{int(t['runs'])} runs in {wall_s:.0f} s, {int(t['failed'])} failed; collisions {t['collisions']:g}, "
+        f"red-light violations {t['red_light_violations']:g}, STOP-sign violations "
+        f"{t['stop_sign_violations']:g}; wrote {csv_path} and {md_path}"
+    )
+
+
 def write_results(
     rows: Sequence[Mapping[str, Any]],
     out_dir: str | Path,
@@ -520,7 +534,8 @@ def write_results(
     return csv_path, md_path
 
 
-def _progress_printer(total: int) -> Callable[[FaultRun, dict[str, Any]], None]:
+def progress_printer(total: int) -> Callable[[FaultRun, dict[str, Any]], None]:
+    """A callback for :func:`run_tasks` printing each finished run (and any failure or violation) on stderr."""
     done = [0]
 
     def show(task: FaultRun, row: dict[str, Any]) -> None:
@@ -559,18 +574,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         conditions = args.conditions.split(",") if args.conditions else None
         tasks = plan_fault_runs(sc, args.cases.split(","), conditions, range(1, args.seeds + 1))
         t0 = time.perf_counter()
-        rows = run_tasks(tasks, args.workers, _progress_printer(len(tasks)))
+        rows = run_tasks(tasks, args.workers, progress_printer(len(tasks)))
         csv_path, md_path = write_results(rows, args.out)
     except EcodriveError as exc:
         print(f"faults: error: {exc}", file=sys.stderr)
         return exc.exit_code
     t = totals(rows)
-    print(
-        f"{int(t['runs'])} runs in {time.perf_counter() - t0:.0f} s, {int(t['failed'])} failed; collisions "
-        f"{t['collisions']:g}, red-light violations {t['red_light_violations']:g}, STOP-sign violations "
-        f"{t['stop_sign_violations']:g}; wrote {csv_path} and {md_path}"
-    )
-    return 0 if t["failed"] == 0 and t["collisions"] == 0 and t["red_light_violations"] == 0 else 1
+    print(summary_line(t, time.perf_counter() - t0, csv_path, md_path))
+    return 0 if all_clean(t) else 1
 
 
 if __name__ == "__main__":

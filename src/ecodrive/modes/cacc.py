@@ -132,7 +132,6 @@ class CaccMode:
         self._lead_id: str | None = None
         self._grace_until_s = -math.inf
         self._ff_state: float | None = None
-        self._ff_lead_id: str | None = None
 
     @property
     def cooperation_weight(self) -> float:
@@ -163,9 +162,9 @@ class CaccMode:
             # not called for a while (car following ended and began again): whatever the lead's id, its
             # filtered state is stale, so start as with a new lead
             self._lead_id = None
-            self._ff_state = None
         if lead.id != self._lead_id:
             self._lead_id = lead.id
+            self._ff_state = None
             self._grace_until_s = obs.t_s + p.max_v2v_age_s
             self._new_lead(obs, lead)
         if v2v_ok:
@@ -199,24 +198,23 @@ class CaccMode:
         """Feed-forward part, w k_ff a_lead (0 without a fresh V2V acceleration) [m/s^2]."""
         return 0.0 if a_lead_mps2 is None else self._weight * self.params.feedforward_gain * a_lead_mps2
 
-    def _lagged(self, lead: LeadVehicle, a_lead_mps2: float | None) -> float | None:
+    def _lagged(self, a_lead_mps2: float | None) -> float | None:
         """The V2V acceleration through the feed-forward filter (``feedforward_lag_s``; none when 0)."""
         lag = self.params.feedforward_lag_s
-        if lag == 0.0 or a_lead_mps2 is None:
-            if a_lead_mps2 is None:
-                self._ff_state = None
+        if a_lead_mps2 is None:
+            self._ff_state = None
+            return None
+        if lag == 0.0:
             return a_lead_mps2
-        if self._ff_state is None or lead.id != self._ff_lead_id:
-            self._ff_state, self._ff_lead_id = a_lead_mps2, lead.id
+        if self._ff_state is None:  # a new lead, or fresh messages again (reset in _update_weight and here)
+            self._ff_state = a_lead_mps2
         dt = self.controller.control_period_s
         self._ff_state += dt / (lag + dt) * (a_lead_mps2 - self._ff_state)
         return self._ff_state
 
     def _follow_accel_mps2(self, obs: Observation, lead: LeadVehicle, a_lead_mps2: float | None) -> float:
         """Unclamped car-following acceleration (feedback + feed-forward) [m/s^2]."""
-        return self.feedback_accel_mps2(obs, lead) + self.feedforward_accel_mps2(
-            self._lagged(lead, a_lead_mps2)
-        )
+        return self.feedback_accel_mps2(obs, lead) + self.feedforward_accel_mps2(self._lagged(a_lead_mps2))
 
     def update(self, obs: Observation) -> Recommendation:
         """min(cruise, follow), clipped to the comfort limits; inactive without a lead."""

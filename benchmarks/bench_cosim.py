@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
 from ecodrive.route import Route
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.backend import RunSpec

@@ -20,7 +20,7 @@ import multiprocessing as mp
 import statistics
 from concurrent.futures import ProcessPoolExecutor
 
-from ecodrive.experiments.stats import mean_ci
+from ecodrive.report.stats import mean_ci
 
 CONDITIONS = ("paper", "ff-filter", "no-dawdling")
 
@@ -28,9 +28,9 @@ CONDITIONS = ("paper", "ff-filter", "no-dawdling")
 def one_run(job: tuple[str, str, int]) -> tuple[str, str, int, float, float]:
     """(condition, case, seed) -> (condition, case, seed, fuel [g], fuel HBEFA4 [g])."""
     condition, case_name, seed = job
+    from ecodrive.cases import get_case
     from ecodrive.control import supervisor
-    from ecodrive.experiments.cases import get_case
-    from ecodrive.modes.cacc import CaccMode, CaccParams
+    from ecodrive.control.modes.cacc import CaccMode, CaccParams
     from ecodrive.scenario import load_scenario
     from ecodrive.sim.runner import run_case
     from ecodrive.sim.sumo import SumoBackend

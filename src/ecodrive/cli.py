@@ -107,9 +107,8 @@ def _cmd_eco_cruise(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import GlosaOptions, get_case
     from ecodrive.scenario import load_scenario
-    from ecodrive.sim.backend import GlosaOptions
     from ecodrive.sim.runner import run_case
 
     sc = load_scenario(args.scenario)
@@ -157,7 +156,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_cases(args: argparse.Namespace) -> int:
-    from ecodrive.experiments.cases import CASES
+    from ecodrive.cases import CASES
 
     for c in CASES.values():
         num = "-" if c.number is None else str(c.number)

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from ecodrive.cases import CASES, PAPER_CASES, get_case
 from ecodrive.errors import UsageError
-from ecodrive.experiments.cases import CASES, PAPER_CASES, get_case
 
 
 def _run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import itertools
 
-from ecodrive.control.observation import LeadVehicle, Observation
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
+from ecodrive.control.types import LeadVehicle, Observation
 from ecodrive.route import Route
 from ecodrive.sim.backend import SignalView
 from ecodrive.sim.runner import build_controller, controller_params
-from ecodrive.v2x import spat_from_views
+from ecodrive.sim.v2x import spat_from_views
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.params import get_preset
 from tests.control.test_supervisor_v2i import corridor
@@ -19,7 +19,7 @@ CAR = get_preset("midsize_sedan")
 
 
 def _views(route: Route, s_m: float, t_s: float) -> tuple[SignalView, ...]:
-    from ecodrive.control.observation import SignalProgram
+    from ecodrive.control.types import SignalProgram
 
     return tuple(
         SignalView(

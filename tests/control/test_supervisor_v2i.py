@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario, load_scenario, scenario_from_dict
 from ecodrive.sim.runner import run_case

@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 from dask.distributed import LocalCluster
 
+from ecodrive.cases import get_case
 from ecodrive.errors import SimulationError
-from ecodrive.experiments.cases import get_case
 from ecodrive.experiments.executors import run_dask
 from ecodrive.experiments.sweep import RUNS_CSV, add_sweep_arguments, vary_scenario
 from ecodrive.scenario import load_scenario

@@ -11,7 +11,6 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from ecodrive.experiments.stats import compute_stats
 from ecodrive.experiments.sweep import (
     RUNS_CSV,
     RunOutcome,
@@ -21,6 +20,7 @@ from ecodrive.experiments.sweep import (
     run_sweep,
     run_task,
 )
+from ecodrive.report.stats import compute_stats
 from ecodrive.scenario import load_scenario
 
 WEAK_CAR_ON_A_CLIMB = """

@@ -9,9 +9,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from ecodrive.cases import get_case
 from ecodrive.errors import UsageError
-from ecodrive.experiments.cases import get_case
-from ecodrive.experiments.stats import KEY_COLUMNS
 from ecodrive.experiments.sweep import (
     RUNS_CSV,
     SweepSpec,
@@ -19,6 +18,7 @@ from ecodrive.experiments.sweep import (
     run_sweep,
     vary_scenario,
 )
+from ecodrive.report.stats import KEY_COLUMNS
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.runner import run_case
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from ecodrive.experiments.stats import compute_stats, mean_ci, t_quantile
+from ecodrive.report.stats import compute_stats, mean_ci, t_quantile
 
 HEADER = (
     "case,seed,demand_veh_per_hour,erratic_share,offset_shift_s,status,error,fuel_g,fuel_g_hbefa,travel_time_s,"

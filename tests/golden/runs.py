@@ -62,10 +62,10 @@ GOLDEN_RUNS: tuple[GoldenRun, ...] = (
 
 def _execute(run: GoldenRun) -> Any:
     """Run one golden run through ecodrive's public entry point (the one place to adapt to an API change)."""
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
     from ecodrive.scenario import load_scenario
     from ecodrive.sim.runner import run_case
-    from ecodrive.v2x import SpatFaults, V2VChannelParams
+    from ecodrive.sim.v2x import SpatFaults, V2VChannelParams
 
     sc = load_scenario("arlington")
     if run.scenario_fuel_model is not None:

@@ -16,13 +16,15 @@ pytestmark = pytest.mark.sumo
 @pytest.mark.parametrize("run", GOLDEN_RUNS, ids=lambda r: r.name)
 def test_golden_run_identical(run) -> None:
     golden = load_golden()
-    assert run.name in golden, f"{run.name} has no recorded fingerprint: python -m tests.golden.record {run.name}"
+    assert run.name in golden, (
+        f"{run.name} has no recorded fingerprint: python -m tests.golden.record {run.name}"
+    )
     diff = differences(golden[run.name], compute(run))
     assert not diff, f"{run.name} differs from its golden record:\n" + "\n".join(diff[:40])
 
 
 def test_every_case_is_covered() -> None:
-    from ecodrive.experiments.cases import CASES
+    from ecodrive.cases import CASES
 
     assert {r.case for r in GOLDEN_RUNS} == set(CASES)
     assert {r.backend for r in GOLDEN_RUNS} == {"kinematic", "sumo"}

@@ -16,8 +16,8 @@ import pandas as pd
 import pytest
 
 from ecodrive import cli
+from ecodrive.cases import get_case
 from ecodrive.errors import SimulationError
-from ecodrive.experiments.cases import get_case
 from ecodrive.report.trace import TRACE_COLUMNS
 from ecodrive.scenario import load_scenario
 from ecodrive.sim import runner

@@ -10,14 +10,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ecodrive.control.observation import Observation, PerceivedSignal, SignalAhead, SignalProgram, SpatMessage
+from ecodrive.cases import get_case
 from ecodrive.control.supervisor import SignalTrust, SignalTrustParams, spat_predicted_states
-from ecodrive.experiments.cases import get_case
+from ecodrive.control.types import Observation, PerceivedSignal, SignalAhead, SignalProgram, SpatMessage
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario, load_scenario, scenario_from_dict
 from ecodrive.sim.backend import SignalView
 from ecodrive.sim.runner import RunResult, run_case
-from ecodrive.v2x import SpatFaults, spat_from_views
+from ecodrive.sim.v2x import SpatFaults, spat_from_views
 
 PROGRAM = SignalProgram(cycle_s=60.0, green_s=30.0, yellow_s=4.0, offset_s=0.0)
 """Green 0-30 s, yellow 30-34 s, red 34-60 s of each minute."""

@@ -9,12 +9,12 @@ import itertools
 import numpy as np
 import pytest
 
-from ecodrive.control.observation import LeadVehicle
-from ecodrive.modes.base import Mode
-from ecodrive.modes.cacc import CaccMode, CaccParams
-from ecodrive.modes.eco_cacc import EcoCaccMode
+from ecodrive.control.modes.base import Mode
+from ecodrive.control.modes.cacc import CaccMode, CaccParams
+from ecodrive.control.modes.eco_cacc import EcoCaccMode
+from ecodrive.control.types import LeadVehicle
 from ecodrive.sim.backend import OtherVehicle
-from ecodrive.v2x import V2VChannel, V2VChannelParams, V2VMessage, lead_from_view
+from ecodrive.sim.v2x import V2VChannel, V2VChannelParams, V2VMessage, lead_from_view
 from tests.v2v.harness import CONTROLLER, EGO_SPEED_MPS, VEHICLE, Controlled, Scripted, observation, simulate
 
 MODES = {

@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
 from ecodrive.report.html import REPORT_FILE_NAME, parse_pipe_table, write_report
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.runner import run_case

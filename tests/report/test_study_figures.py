@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 from matplotlib.collections import LineCollection
 
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
 from ecodrive.report import study_figures as sf
 from ecodrive.report.metrics import red_light_violations
 from ecodrive.route import Route

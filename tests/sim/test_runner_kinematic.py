@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
 from ecodrive.report.metrics import SUMMARY_KEYS
 from ecodrive.report.trace import TRACE_COLUMNS
 from ecodrive.route import Route

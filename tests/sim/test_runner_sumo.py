@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.runner import run_case
 

@@ -320,7 +320,7 @@ def test_all_way_stop_with_cross_traffic_waits_for_its_turn(tmp_path: Path) -> N
 
 
 def test_glosa_device_equips_a_sumo_driven_ego(tmp_path: Path) -> None:
-    from ecodrive.sim.backend import GlosaOptions
+    from ecodrive.cases import GlosaOptions
 
     sc = load_scenario("arlington")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ecodrive.experiments.cases import get_case
+from ecodrive.cases import get_case
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.runner import run_case
 

@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.control.observation import Observation, SignalProgram, SpatMessage, StopSignAhead
-from ecodrive.modes.base import ControllerParams, Recommendation
-from ecodrive.modes.eco_approach import EcoApproach
-from ecodrive.modes.eco_departure import EcoDeparture
-from ecodrive.modes.eco_stop import EcoStop
-from ecodrive.modes.pass_at_green import PassAtGreen
+from ecodrive.control.modes.base import ControllerParams, Recommendation
+from ecodrive.control.modes.eco_approach import EcoApproach
+from ecodrive.control.modes.eco_departure import EcoDeparture
+from ecodrive.control.modes.eco_stop import EcoStop
+from ecodrive.control.modes.pass_at_green import PassAtGreen
+from ecodrive.control.types import Observation, SignalProgram, SpatMessage, StopSignAhead
 from ecodrive.route import Signal
 from ecodrive.vehicle.dynamics import step
 from ecodrive.vehicle.params import VehicleParams

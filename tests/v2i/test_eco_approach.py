@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecodrive.modes.base import ControllerParams
-from ecodrive.modes.eco_approach import EcoApproach, EcoApproachParams, plan_glide, plan_stop
-from ecodrive.modes.pass_at_green import green_windows
-from ecodrive.modes.profiles import stop_distance_m
+from ecodrive.control.modes.base import ControllerParams
+from ecodrive.control.modes.eco_approach import EcoApproach, EcoApproachParams, plan_glide, plan_stop
+from ecodrive.control.modes.pass_at_green import green_windows
+from ecodrive.control.modes.profiles import stop_distance_m
 from ecodrive.route import Signal
 from ecodrive.vehicle.params import VehicleParams
 

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from ecodrive.modes.base import ControllerParams
-from ecodrive.modes.eco_departure import (
+from ecodrive.control.modes.base import ControllerParams
+from ecodrive.control.modes.eco_departure import (
     EcoDeparture,
     EcoDepartureParams,
     departure_candidates,

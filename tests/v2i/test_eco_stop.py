@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecodrive.control.observation import StopSignAhead
-from ecodrive.modes.base import ControllerParams
-from ecodrive.modes.eco_stop import EcoStop, EcoStopParams, plan_stop_sign, stop_candidates
+from ecodrive.control.modes.base import ControllerParams
+from ecodrive.control.modes.eco_stop import EcoStop, EcoStopParams, plan_stop_sign, stop_candidates
+from ecodrive.control.types import StopSignAhead
 from ecodrive.route import Route
 from ecodrive.scenario import scenario_from_dict
 from ecodrive.vehicle.fuel import get_fuel_model

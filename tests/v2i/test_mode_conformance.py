@@ -12,13 +12,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.control.observation import SignalProgram, SpatMessage, StopSignAhead
-from ecodrive.modes import eco_approach, eco_departure, eco_stop, pass_at_green, profiles, transition
-from ecodrive.modes.base import ControllerParams
-from ecodrive.modes.eco_approach import EcoApproach
-from ecodrive.modes.eco_departure import EcoDeparture
-from ecodrive.modes.eco_stop import EcoStop
-from ecodrive.modes.pass_at_green import PassAtGreen
+from ecodrive.control.modes import eco_approach, eco_departure, eco_stop, pass_at_green, profiles, transition
+from ecodrive.control.modes.base import ControllerParams
+from ecodrive.control.modes.eco_approach import EcoApproach
+from ecodrive.control.modes.eco_departure import EcoDeparture
+from ecodrive.control.modes.eco_stop import EcoStop
+from ecodrive.control.modes.pass_at_green import PassAtGreen
+from ecodrive.control.types import SignalProgram, SpatMessage, StopSignAhead
 from ecodrive.vehicle.params import VehicleParams
 
 from .harness import ConstantReference, observation

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.modes.base import ControllerParams
-from ecodrive.modes.pass_at_green import (
+from ecodrive.control.modes.base import ControllerParams
+from ecodrive.control.modes.pass_at_green import (
     PassAtGreen,
     PassAtGreenParams,
     PassCandidate,
@@ -20,7 +20,7 @@ from ecodrive.modes.pass_at_green import (
     pass_candidates,
     plan_pass,
 )
-from ecodrive.modes.transition import TransitionState
+from ecodrive.control.modes.transition import TransitionState
 from ecodrive.route import Route, Signal
 from ecodrive.scenario import scenario_from_dict
 from ecodrive.vehicle.fuel import FuelModel, get_fuel_model

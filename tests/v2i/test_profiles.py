@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.modes.profiles import (
+from ecodrive.control.modes.profiles import (
     JerkProfile,
     cruise_then_stop,
     speed_change,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecodrive.modes.transition import TransitionState, transition_duration_s
+from ecodrive.control.modes.transition import TransitionState, transition_duration_s
 
 CASES = [(5.0, 15.0), (15.0, 5.0), (0.0, 11.2), (20.1, 11.2), (12.0, 12.5), (12.5, 12.0)]
 
@@ -82,7 +82,11 @@ def test_no_change_is_done_at_once() -> None:
 def test_transition_samples_equal_the_scalar_functions_value_for_value() -> None:
     """The one-pass sampler used by Pass-at-Green gives exactly the scalar speed and acceleration, before,
     at, during and after a transition, speeding up and slowing down, and for a zero-length one."""
-    from ecodrive.modes.transition import transition_accel_mps2, transition_samples, transition_speed_mps
+    from ecodrive.control.modes.transition import (
+        transition_accel_mps2,
+        transition_samples,
+        transition_speed_mps,
+    )
 
     taus = [-1.0, -1e-12, 0.0, 1e-9, 0.05, 0.1, 1.0, 2.5, 4.9999, 5.0, 7.3, 60.0]
     for v0, v1 in ((5.0, 15.0), (15.0, 5.0), (10.0, 10.0), (0.0, 0.3)):

@@ -2,7 +2,7 @@
 
 Scripted vehicles follow an acceleration script; controlled vehicles run a mode, the safety layer beneath it
 and :func:`ecodrive.vehicle.dynamics.step`. Every vehicle broadcasts (speed, realised acceleration) over one
-:class:`~ecodrive.v2x.V2VChannel` each step; a controlled vehicle's lead is the nearest vehicle ahead, sensed
+:class:`~ecodrive.sim.v2x.V2VChannel` each step; a controlled vehicle's lead is the nearest vehicle ahead, sensed
 exactly (gap, speed) and with its acceleration as received over the channel.
 """
 
@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.control.observation import LeadVehicle, Observation
+from ecodrive.control.modes.base import ControllerParams, Mode
 from ecodrive.control.safety import SafetyLayer
-from ecodrive.modes.base import ControllerParams, Mode
-from ecodrive.v2x import V2VChannel, V2VChannelParams, V2VMessage
+from ecodrive.control.types import LeadVehicle, Observation
+from ecodrive.sim.v2x import V2VChannel, V2VChannelParams, V2VMessage
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import PaperFuelModel
 from ecodrive.vehicle.params import VehicleParams

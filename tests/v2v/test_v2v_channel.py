@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecodrive.control.observation import SignalProgram
+from ecodrive.control.types import SignalProgram
 from ecodrive.sim.backend import OtherVehicle, SignalView
-from ecodrive.v2x import (
+from ecodrive.sim.v2x import (
     SpatFaults,
     V2VChannel,
     V2VChannelParams,

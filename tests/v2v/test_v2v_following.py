@@ -10,12 +10,12 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from ecodrive.control.observation import LeadVehicle
-from ecodrive.modes.acc import AccMode
-from ecodrive.modes.base import Mode
-from ecodrive.modes.cacc import CaccMode
-from ecodrive.modes.eco_cacc import EcoCaccMode, LowPassFilter
-from ecodrive.v2x import V2VChannelParams
+from ecodrive.control.modes.acc import AccMode
+from ecodrive.control.modes.base import Mode
+from ecodrive.control.modes.cacc import CaccMode
+from ecodrive.control.modes.eco_cacc import EcoCaccMode, LowPassFilter
+from ecodrive.control.types import LeadVehicle
+from ecodrive.sim.v2x import V2VChannelParams
 
 from .harness import (
     CATALOGUE,
@@ -140,7 +140,7 @@ def test_eco_cacc_does_not_start_its_filter_from_a_stale_message() -> None:
 def test_following_again_behind_the_same_lead_starts_afresh(mode_name: str) -> None:
     """Car following ends (the mode is not called for 30 s) and begins again behind the same lead, now stopped:
     slowed down meanwhile: the command is that of a mode that never saw the lead (no stale filter state)."""
-    from ecodrive.modes.cacc import CaccParams
+    from ecodrive.control.modes.cacc import CaccParams
 
     params = CaccParams(feedforward_lag_s=0.9, feedforward_gain=1.0)
     make = {
@@ -175,8 +175,8 @@ def test_eco_cacc_answers_a_braking_beyond_comfort_within_a_second() -> None:
 
 
 def test_eco_cacc_corridor_must_not_be_empty() -> None:
-    from ecodrive.modes.cacc import CaccParams
-    from ecodrive.modes.eco_cacc import EcoCaccParams
+    from ecodrive.control.modes.cacc import CaccParams
+    from ecodrive.control.modes.eco_cacc import EcoCaccParams
 
     with pytest.raises(ValueError, match="corridor"):
         EcoCaccParams(cacc=CaccParams(time_gap_s=2.0), far_time_gap_s=1.5)
@@ -185,7 +185,7 @@ def test_eco_cacc_corridor_must_not_be_empty() -> None:
 def test_cacc_feedforward_lag_filters_the_v2v_acceleration_with_its_time_constant() -> None:
     """With ``feedforward_lag_s`` = h the fed-forward acceleration follows a step of the lead's acceleration
     with time constant h (the 1 / (1 + h s) of Naus et al.); with the default 0 it is the raw value at once."""
-    from ecodrive.modes.cacc import CaccParams
+    from ecodrive.control.modes.cacc import CaccParams
 
     def feedforward(params: CaccParams) -> list[float]:
         with_a, without = CaccMode(CONTROLLER, VEHICLE, params), CaccMode(CONTROLLER, VEHICLE, params)

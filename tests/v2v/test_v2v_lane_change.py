@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ecodrive.control.observation import LeadVehicle, Neighbour
-from ecodrive.modes.lane_change import (
+from ecodrive.control.modes.lane_change import (
     GapAcceptanceParams,
     LaneChangeMode,
     LaneChangeParams,
@@ -13,6 +12,7 @@ from ecodrive.modes.lane_change import (
     decide_lane_change,
     rss_safe_distance_m,
 )
+from ecodrive.control.types import LeadVehicle, Neighbour
 
 from .harness import CONTROLLER, VEHICLE, observation
 

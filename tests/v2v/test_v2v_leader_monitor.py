@@ -6,8 +6,8 @@ from collections.abc import Callable
 
 import pytest
 
-from ecodrive.control.observation import LeadVehicle
-from ecodrive.modes.leader_monitor import LeaderAssessment, LeaderMonitor, LeaderMonitorParams
+from ecodrive.control.modes.leader_monitor import LeaderAssessment, LeaderMonitor, LeaderMonitorParams
+from ecodrive.control.types import LeadVehicle
 
 from .harness import CONTROLLER, DT_S, observation, sinusoid_accel, stop_and_go_accel
 

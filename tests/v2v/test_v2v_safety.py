@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.control.observation import LeadVehicle, Observation
+from ecodrive.control.modes.base import Recommendation
 from ecodrive.control.safety import SafetyLayer, SafetyParams, max_safe_speed_mps, safe_gap_m
-from ecodrive.modes.base import Recommendation
+from ecodrive.control.types import LeadVehicle, Observation
 from ecodrive.vehicle import dynamics
 
 from .harness import CONTROLLER, DT_S, VEHICLE, Controlled, Scripted, observation, simulate

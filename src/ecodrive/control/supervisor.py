@@ -31,21 +31,21 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
-from ecodrive.control.observation import Command, Observation, SignalState, SpatMessage
+from ecodrive.control.modes.acc import AccMode
+from ecodrive.control.modes.base import ControllerParams, SpeedReference
+from ecodrive.control.modes.cacc import CaccMode, v2v_accel_mps2
+from ecodrive.control.modes.eco_approach import EcoApproach, line_guard_accel_mps2, standstill_accel_mps2
+from ecodrive.control.modes.eco_cacc import EcoCaccMode
+from ecodrive.control.modes.eco_cruise import EcoCruise
+from ecodrive.control.modes.eco_departure import EcoDeparture, EcoDepartureParams
+from ecodrive.control.modes.eco_stop import EcoStop, EcoStopParams
+from ecodrive.control.modes.lane_change import GapAcceptanceParams, LaneChangeMode, decide_lane_change
+from ecodrive.control.modes.leader_monitor import LeaderMonitor
+from ecodrive.control.modes.pass_at_green import PassAtGreen, PassAtGreenParams
+from ecodrive.control.modes.transition import TransitionState
 from ecodrive.control.safety import SafetyLayer
 from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M, STOPPED_SPEED_MPS, stop_accel_mps2
-from ecodrive.modes.acc import AccMode
-from ecodrive.modes.base import ControllerParams, SpeedReference
-from ecodrive.modes.cacc import CaccMode, v2v_accel_mps2
-from ecodrive.modes.eco_approach import EcoApproach, line_guard_accel_mps2, standstill_accel_mps2
-from ecodrive.modes.eco_cacc import EcoCaccMode
-from ecodrive.modes.eco_cruise import EcoCruise
-from ecodrive.modes.eco_departure import EcoDeparture, EcoDepartureParams
-from ecodrive.modes.eco_stop import EcoStop, EcoStopParams
-from ecodrive.modes.lane_change import GapAcceptanceParams, LaneChangeMode, decide_lane_change
-from ecodrive.modes.leader_monitor import LeaderMonitor
-from ecodrive.modes.pass_at_green import PassAtGreen, PassAtGreenParams
-from ecodrive.modes.transition import TransitionState
+from ecodrive.control.types import Command, Observation, SignalState, SpatMessage
 from ecodrive.vehicle.params import VehicleParams
 
 STOPPING_ZONE_EXTRA_M = 3.0

@@ -1,7 +1,7 @@
 """The fault matrix: communication faults as data, and a runner that drives the study's cases through them.
 
 A :class:`FaultCondition` is a V2V channel (latency, loss, timeout) and SPaT faults (loss, staleness, wrong
-states, a broadcaster whose timing is off), see :mod:`ecodrive.v2x`. :data:`FAULT_MATRIX` holds the conditions
+states, a broadcaster whose timing is off), see :mod:`ecodrive.sim.v2x`. :data:`FAULT_MATRIX` holds the conditions
 documented in ``docs/reliability.md``. :func:`plan_fault_runs` crosses cases, conditions and seeds (a V2V-only
 condition is skipped for a case that uses no V2V: it would repeat the nominal run), :func:`run_tasks` runs each
 in its own spawned process (libsumo holds one simulation per process) through a
@@ -35,7 +35,7 @@ from typing import Any
 from ecodrive.atomic import write_text
 from ecodrive.errors import EcodriveError, UsageError
 from ecodrive.scenario import Scenario
-from ecodrive.v2x import SpatFaults, V2VChannelParams
+from ecodrive.sim.v2x import SpatFaults, V2VChannelParams
 
 
 @dataclass(frozen=True)
@@ -224,14 +224,14 @@ class FaultRun:
 
 def uses_v2v(case_name: str) -> bool:
     """Whether a case's controller uses V2V."""
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
 
     return get_case(case_name).car_following in V2V_CAR_FOLLOWING
 
 
 def applies(case_name: str, condition: FaultCondition) -> bool:
     """Whether running ``case_name`` under ``condition`` can differ from its nominal run."""
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
 
     case = get_case(case_name)
     if not condition.v2v_faulty and not condition.spat_faulty:
@@ -243,7 +243,7 @@ def applies(case_name: str, condition: FaultCondition) -> bool:
 
 def backend_for(case_name: str) -> str:
     """The backend a case runs on in the matrix and the soak."""
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
 
     return TRAFFIC_BACKEND if get_case(case_name).with_traffic else NO_TRAFFIC_BACKEND
 
@@ -262,7 +262,7 @@ def plan_fault_runs(
     seeds: Sequence[int] = (1, 2, 3),
 ) -> list[FaultRun]:
     """Every (condition, case, seed) run of the matrix, skipping the combinations :func:`applies` rules out."""
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
 
     names = [get_case(c).name for c in cases]
     conds = [get_condition(n) for n in (conditions if conditions is not None else FAULT_MATRIX)]
@@ -291,7 +291,7 @@ def plan_soak_runs(
 ) -> list[FaultRun]:
     """Every (demand, erratic share, seed, case) run of a soak over the scenario's traffic, under one
     condition of the matrix (nominal by default)."""
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
 
     if scenario.traffic is None:
         raise UsageError(f"scenario {scenario.name!r} has no [traffic] table to soak")
@@ -325,7 +325,7 @@ def run_one(task: FaultRun) -> dict[str, Any]:
         "backend": task.backend,
     }
     try:
-        from ecodrive.experiments.cases import get_case
+        from ecodrive.cases import get_case
         from ecodrive.sim.runner import run_case
 
         result = run_case(

@@ -20,11 +20,10 @@ from typing import Any
 import pandas as pd
 
 from ecodrive.atomic import atomic_open, write_json, write_text
+from ecodrive.cases import GlosaOptions, get_case
 from ecodrive.errors import EcodriveError, SimulationError
-from ecodrive.experiments.cases import get_case
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario
-from ecodrive.sim.backend import GlosaOptions
 from ecodrive.sim.runner import RunResult, run_case
 
 PAPER_TABLE1_G: dict[int, float] = {1: 395.85, 2: 382.17, 3: 454.20, 4: 447.37, 5: 425.12}

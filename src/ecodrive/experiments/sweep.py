@@ -17,7 +17,7 @@ through it libsumo, only inside the worker; the parent never imports SUMO. Each 
 to ``OUT/runs.csv`` (flushed and fsync'ed, see :mod:`ecodrive.experiments.runlog`); a sweep started again on the
 same folder skips the keys already there with status ``ok`` and redoes the others, so an interrupted sweep
 resumes where it stopped. A run that raises, or whose process dies, is recorded as ``failed`` with its message and
-the sweep goes on. At the end ``OUT/stats.csv`` (:func:`~ecodrive.experiments.stats.compute_stats`, recomputable
+the sweep goes on. At the end ``OUT/stats.csv`` (:func:`~ecodrive.report.stats.compute_stats`, recomputable
 from ``runs.csv`` alone) and ``OUT/distributions.png`` are written atomically.
 
 ``OUT/sweep.json`` records what must not change between a sweep and its resumption: the scenario (by
@@ -45,8 +45,8 @@ from typing import TYPE_CHECKING, Any, Literal
 from ecodrive.errors import ScenarioError, UsageError
 from ecodrive.experiments.executors import run_dask, run_local
 from ecodrive.experiments.runlog import RunLog, one_line
-from ecodrive.experiments.stats import DEFAULT_REFERENCE, EXTRA_PAIRS, KEY_COLUMNS
 from ecodrive.provenance import code_fingerprint
+from ecodrive.report.stats import DEFAULT_REFERENCE, EXTRA_PAIRS, KEY_COLUMNS
 
 if TYPE_CHECKING:  # the scenario models (pydantic) load when a sweep starts: the CLI's parser stays light
     from ecodrive.scenario import Scenario
@@ -162,7 +162,7 @@ class RunKey:
     """The identity of one run of a sweep."""
 
     case: str
-    """Case registry name (``ecodrive.experiments.cases``)."""
+    """Case registry name (``ecodrive.cases``)."""
     seed: int
     """Traffic and SUMO seed: the same seed gives the same background traffic to every case."""
     demand_veh_per_hour: float | None = None
@@ -275,7 +275,7 @@ class SweepSpec:
 
     def case_names(self) -> tuple[str, ...]:
         """The registry names of the cases, in order, without duplicates. Raises ``UsageError``."""
-        from ecodrive.experiments.cases import get_case
+        from ecodrive.cases import get_case
 
         if not self.cases:
             raise UsageError("no cases given")
@@ -283,7 +283,7 @@ class SweepSpec:
 
     def validate(self) -> None:
         """Check the spec before anything runs; raises ``UsageError`` with the reason."""
-        from ecodrive.experiments.cases import get_case
+        from ecodrive.cases import get_case
 
         if self.backend not in ("sumo", "kinematic"):
             raise UsageError(f"unknown backend {self.backend!r} (known: sumo, kinematic)")
@@ -387,7 +387,7 @@ def run_task(task: RunTask) -> RunOutcome:
             time.perf_counter() - t0,
         )
     try:
-        from ecodrive.experiments.cases import get_case
+        from ecodrive.cases import get_case
         from ecodrive.sim.runner import run_case
 
         case = get_case(task.key.case)
@@ -616,7 +616,7 @@ def run_sweep(
 def _write_outputs(out: Path, spec: SweepSpec, reference: str | None) -> None:
     """``stats.csv`` and ``distributions.png`` from ``runs.csv`` (both atomically)."""
     from ecodrive.atomic import atomic_open
-    from ecodrive.experiments.stats import compute_stats
+    from ecodrive.report.stats import compute_stats
     from ecodrive.report.sweep_figure import plot_distributions
 
     stats = compute_stats(out / RUNS_CSV, reference, EXTRA_PAIRS)
@@ -662,7 +662,7 @@ def _seed0(text: str) -> int:
 
 
 def _case_list(text: str) -> tuple[str, ...]:
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
 
     names = [part.strip() for part in text.split(",") if part.strip()]
     if not names:
@@ -671,7 +671,7 @@ def _case_list(text: str) -> tuple[str, ...]:
 
 
 def _case_name(text: str) -> str:
-    from ecodrive.experiments.cases import get_case
+    from ecodrive.cases import get_case
 
     return get_case(text).name
 

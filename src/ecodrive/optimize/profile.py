@@ -93,7 +93,7 @@ class SpeedProfile:
         """Distance over driving time [m/s]."""
         return self.length_m / self.trip_time_s
 
-    # -- interpolation (satisfies ecodrive.modes.base.SpeedReference)
+    # -- interpolation (satisfies ecodrive.control.modes.base.SpeedReference)
     # ---------------------------------------------
 
     def _stage(self, s: np.ndarray) -> np.ndarray:

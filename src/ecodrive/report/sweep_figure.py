@@ -1,7 +1,7 @@
 """``distributions.png`` of a sweep: per-case fuel distributions and the paired fuel reductions.
 
 Left: the fuel [g] of every successful run, one box per case (and per swept level), with the runs as points.
-Right: the per-seed fuel reductions [%] of each case against its reference (see :mod:`ecodrive.experiments.stats`),
+Right: the per-seed fuel reductions [%] of each case against its reference (see :mod:`ecodrive.report.stats`),
 with a line at zero. Drawn with matplotlib's object API on the Agg canvas (no pyplot, no global state) and saved
 atomically.
 """
@@ -18,7 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ecodrive.atomic import atomic_open
-from ecodrive.experiments.stats import (
+from ecodrive.report.stats import (
     DEFAULT_REFERENCE,
     EXTRA_PAIRS,
     ordered_cases,

@@ -11,23 +11,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Protocol
 
-from ecodrive.control.observation import SignalProgram, SignalState
+from ecodrive.cases import GlosaOptions
+from ecodrive.control.types import SignalProgram, SignalState
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario
 from ecodrive.vehicle.params import VehicleParams
 
 EGO_ID = "ego"
 """The ego vehicle's id in every backend."""
-
-
-@dataclass(frozen=True)
-class GlosaOptions:
-    """SUMO's GLOSA device on a SUMO-driven ego (``device.glosa.*``)."""
-
-    range_m: float = 300.0
-    """Range within which the device uses the signal's timing [m] (SUMO's default is 100 m)."""
-    min_speed_mps: float = 5.0
-    """Lowest speed the device slows down to [m/s]."""
 
 
 @dataclass(frozen=True)
@@ -80,7 +71,7 @@ class OtherVehicle:
 
     id: str
     gap_m: float
-    """Bumper-to-bumper gap [m] (see :class:`~ecodrive.control.observation.Neighbour`)."""
+    """Bumper-to-bumper gap [m] (see :class:`~ecodrive.control.types.Neighbour`)."""
     speed_mps: float
     accel_mps2: float
     v2v: bool

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from ecodrive.control.observation import SignalProgram
+from ecodrive.control.types import SignalProgram
 from ecodrive.errors import SimulationError
 from ecodrive.sim.backend import EgoControl, EgoView, RunSpec, SignalView
 

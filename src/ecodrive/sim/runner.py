@@ -23,23 +23,30 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ecodrive.atomic import write_json
-from ecodrive.control.observation import (
+from ecodrive.cases import Case, GlosaOptions
+from ecodrive.control.modes.base import ControllerParams
+from ecodrive.control.supervisor import ControllerConfig, HighLevelController, MandatoryStop, ModeLogEntry
+from ecodrive.control.types import (
     Neighbour,
     Observation,
     PerceivedSignal,
     SignalAhead,
     StopSignAhead,
 )
-from ecodrive.control.supervisor import ControllerConfig, HighLevelController, MandatoryStop, ModeLogEntry
 from ecodrive.errors import SimulationError, UsageError
-from ecodrive.experiments.cases import Case
-from ecodrive.modes.base import ControllerParams
 from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario
-from ecodrive.sim.backend import Backend, EgoControl, EgoView, GlosaOptions, OtherVehicle, RunSpec
-from ecodrive.v2x import SpatFaults, V2VChannel, V2VChannelParams, V2VMessage, lead_from_view, spat_from_views
+from ecodrive.sim.backend import Backend, EgoControl, EgoView, OtherVehicle, RunSpec
+from ecodrive.sim.v2x import (
+    SpatFaults,
+    V2VChannel,
+    V2VChannelParams,
+    V2VMessage,
+    lead_from_view,
+    spat_from_views,
+)
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams, vehicle_from_spec

@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from ecodrive.atomic import write_json
-from ecodrive.control.observation import SignalProgram, SignalState
+from ecodrive.control.types import SignalProgram, SignalState
 from ecodrive.errors import SimulationError
 from ecodrive.sim.backend import EGO_ID, EgoControl, EgoView, OtherVehicle, RunSpec, SignalView
 from ecodrive.sim.sumo import demand as dm

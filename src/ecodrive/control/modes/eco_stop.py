@@ -22,16 +22,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.control.observation import Observation
-from ecodrive.modes.base import ControllerParams, Recommendation
-from ecodrive.modes.eco_approach import (
+from ecodrive.control.modes.base import ControllerParams, Recommendation
+from ecodrive.control.modes.eco_approach import (
     gentlest_stop,
     line_guard_accel_mps2,
     standstill_accel_mps2,
     stop_target_m,
 )
-from ecodrive.modes.pass_at_green import SpeedLimitMap, accel_limit_mps2, lowest_limit_mps
-from ecodrive.modes.profiles import (
+from ecodrive.control.modes.pass_at_green import SpeedLimitMap, accel_limit_mps2, lowest_limit_mps
+from ecodrive.control.modes.profiles import (
     JerkProfile,
     PlanTracker,
     TrackingParams,
@@ -40,6 +39,7 @@ from ecodrive.modes.profiles import (
     settle_speed_mps,
     stop_distance_m,
 )
+from ecodrive.control.types import Observation
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from ecodrive.control.observation import Observation
+from ecodrive.control.types import Observation
 
 
 @dataclass(frozen=True)

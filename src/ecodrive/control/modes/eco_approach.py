@@ -23,9 +23,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ecodrive.control.observation import Observation, SignalState
-from ecodrive.modes.base import ControllerParams, Recommendation
-from ecodrive.modes.pass_at_green import (
+from ecodrive.control.modes.base import ControllerParams, Recommendation
+from ecodrive.control.modes.pass_at_green import (
     SpeedLimitMap,
     Window,
     accel_limit_mps2,
@@ -34,7 +33,14 @@ from ecodrive.modes.pass_at_green import (
     green_windows,
     lowest_limit_mps,
 )
-from ecodrive.modes.profiles import JerkProfile, PlanTracker, TrackingParams, settle_speed_mps, stop_at
+from ecodrive.control.modes.profiles import (
+    JerkProfile,
+    PlanTracker,
+    TrackingParams,
+    settle_speed_mps,
+    stop_at,
+)
+from ecodrive.control.types import Observation, SignalState
 from ecodrive.vehicle.params import VehicleParams
 
 

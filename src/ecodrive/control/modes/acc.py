@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ecodrive.control.observation import LeadVehicle, Observation
-from ecodrive.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.types import LeadVehicle, Observation
 from ecodrive.vehicle.params import VehicleParams
 
 

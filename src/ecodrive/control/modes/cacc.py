@@ -27,8 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ecodrive.control.observation import LeadVehicle, Observation
-from ecodrive.modes.acc import (
+from ecodrive.control.modes.acc import (
     AccParams,
     clamp_comfort,
     cruise_accel_mps2,
@@ -37,7 +36,8 @@ from ecodrive.modes.acc import (
     recommendation,
     set_speed_mps,
 )
-from ecodrive.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.types import LeadVehicle, Observation
 from ecodrive.vehicle.params import VehicleParams
 
 

@@ -30,9 +30,8 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-from ecodrive.control.observation import Observation, SpatMessage
-from ecodrive.modes.base import ControllerParams, Recommendation, SpeedReference
-from ecodrive.modes.profiles import (
+from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.modes.profiles import (
     JerkProfile,
     PlanTracker,
     TrackingParams,
@@ -41,7 +40,8 @@ from ecodrive.modes.profiles import (
     speed_change,
     stop_distance_m,
 )
-from ecodrive.modes.transition import transition_duration_s, transition_samples
+from ecodrive.control.modes.transition import transition_duration_s, transition_samples
+from ecodrive.control.types import Observation, SpatMessage
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.dynamics import accel_limits_mps2
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model

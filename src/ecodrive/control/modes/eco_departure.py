@@ -1,7 +1,7 @@
 """Eco-Departure: after a stop (at green, or after the STOP sign wait), a smooth, fuel-economic acceleration
 back to the Eco-Cruise speed.
 
-The paper solved the departure by DP. Here it is a jerk-limited S-curve (:func:`~ecodrive.modes.profiles.
+The paper solved the departure by DP. Here it is a jerk-limited S-curve (:func:`~ecodrive.control.modes.profiles.
 speed_change`) whose peak acceleration is chosen among a few fractions of the comfort limit by the fuel model
 plus the time weight, all candidates priced over the same distance (the slowest one's acceleration distance;
 the others hold the target speed for the rest). The tests compare the chosen profile with a distance-based DP
@@ -12,10 +12,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ecodrive.control.observation import Observation
-from ecodrive.modes.base import ControllerParams, Recommendation, SpeedReference
-from ecodrive.modes.pass_at_green import accel_limit_mps2
-from ecodrive.modes.profiles import JerkProfile, PlanTracker, TrackingParams, profile_cost_g, speed_change
+from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.modes.pass_at_green import accel_limit_mps2
+from ecodrive.control.modes.profiles import (
+    JerkProfile,
+    PlanTracker,
+    TrackingParams,
+    profile_cost_g,
+    speed_change,
+)
+from ecodrive.control.types import Observation
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ecodrive.control.observation import Observation
-from ecodrive.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.types import Observation
 
 
 @dataclass(frozen=True)

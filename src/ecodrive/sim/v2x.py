@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ecodrive.control.observation import LeadVehicle, SignalProgram, SignalState, SpatMessage
+from ecodrive.control.types import LeadVehicle, SignalProgram, SignalState, SpatMessage
 from ecodrive.sim.backend import OtherVehicle, SignalView
 
 _TIME_EPS_S = 1e-9

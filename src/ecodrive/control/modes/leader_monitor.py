@@ -19,9 +19,9 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from ecodrive.control.observation import Observation
-from ecodrive.modes.base import ControllerParams
-from ecodrive.modes.eco_cacc import LowPassFilter
+from ecodrive.control.modes.base import ControllerParams
+from ecodrive.control.modes.eco_cacc import LowPassFilter
+from ecodrive.control.types import Observation
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,18 @@ from dataclasses import dataclass
 from typing import Literal
 
 from ecodrive.errors import UsageError
-from ecodrive.sim.backend import GlosaOptions
 
 CarFollowing = Literal["acc", "cacc", "eco-cacc", "auto"]
+
+
+@dataclass(frozen=True)
+class GlosaOptions:
+    """SUMO's GLOSA device on a SUMO-driven ego (``device.glosa.*``)."""
+
+    range_m: float = 300.0
+    """Range within which the device uses the signal's timing [m] (SUMO's default is 100 m)."""
+    min_speed_mps: float = 5.0
+    """Lowest speed the device slows down to [m/s]."""
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ecodrive.control.observation import Neighbour, Observation
-from ecodrive.modes.acc import (
+from ecodrive.control.modes.acc import (
     AccParams,
     clamp_comfort,
     cruise_accel_mps2,
@@ -45,7 +44,8 @@ from ecodrive.modes.acc import (
     recommendation,
     set_speed_mps,
 )
-from ecodrive.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
+from ecodrive.control.types import Neighbour, Observation
 from ecodrive.vehicle.params import VehicleParams
 
 LaneChangeState = Literal["idle", "changing", "done", "aborted"]

@@ -205,7 +205,7 @@ def read_runs(runs_csv: str | Path) -> pd.DataFrame:
 def ordered_cases(names: Iterable[str]) -> list[str]:
     """Case names without duplicates in the registry's order (human baseline, the paper's cases 1-5, the rest),
     unknown names last, alphabetically: tables and figures do not depend on the order runs finished in."""
-    from ecodrive.experiments.cases import CASES
+    from ecodrive.cases import CASES
 
     registry = {name: i for i, name in enumerate(CASES)}
     unique = {str(n) for n in names}

@@ -45,10 +45,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ecodrive.control.observation import LeadVehicle, Observation
-from ecodrive.modes.acc import desired_gap_m, follow_accel_mps2
-from ecodrive.modes.base import ControllerParams, SpeedReference
-from ecodrive.modes.cacc import CaccMode, CaccParams, v2v_accel_mps2
+from ecodrive.control.modes.acc import desired_gap_m, follow_accel_mps2
+from ecodrive.control.modes.base import ControllerParams, SpeedReference
+from ecodrive.control.modes.cacc import CaccMode, CaccParams, v2v_accel_mps2
+from ecodrive.control.types import LeadVehicle, Observation
 from ecodrive.vehicle.params import VehicleParams
 
 

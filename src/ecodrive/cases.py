@@ -10,9 +10,8 @@ import difflib
 from dataclasses import dataclass
 from typing import Literal
 
+from ecodrive.control.following import CarFollowing
 from ecodrive.errors import UsageError
-
-CarFollowing = Literal["acc", "cacc", "eco-cacc", "auto"]
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,12 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ecodrive.defaults import (
+    COMFORT_ACCEL_MPS2,
+    COMFORT_DECEL_MPS2,
+    DEFAULT_TIME_WEIGHT_G_PER_S,
+    JERK_LIMIT_MPS3,
+)
 from ecodrive.errors import ScenarioError
 from ecodrive.units import KMH_TO_MPS, MPH_TO_MPS
 
@@ -131,14 +137,20 @@ class ControllerSpec(_Model):
     ds_m: float = Field(default=2.0, gt=0, le=50, description="DP stage length [m].")
     dv_mps: float = Field(default=0.1, gt=0, le=2, description="DP speed resolution [m/s].")
     time_weight_g_per_s: float = Field(
-        default=1.5,
+        default=DEFAULT_TIME_WEIGHT_G_PER_S,
         ge=0,
         le=100,
         description="Time weight of the DP and the modes [g/s] (see ecodrive.optimize).",
     )
-    comfort_accel_mps2: float = Field(default=1.5, gt=0, le=5, description="Comfort acceleration [m/s^2].")
-    comfort_decel_mps2: float = Field(default=2.0, gt=0, le=8, description="Comfort deceleration [m/s^2].")
-    jerk_limit_mps3: float = Field(default=2.0, gt=0, le=20, description="Comfort jerk limit [m/s^3].")
+    comfort_accel_mps2: float = Field(
+        default=COMFORT_ACCEL_MPS2, gt=0, le=5, description="Comfort acceleration [m/s^2]."
+    )
+    comfort_decel_mps2: float = Field(
+        default=COMFORT_DECEL_MPS2, gt=0, le=8, description="Comfort deceleration [m/s^2]."
+    )
+    jerk_limit_mps3: float = Field(
+        default=JERK_LIMIT_MPS3, gt=0, le=20, description="Comfort jerk limit [m/s^3]."
+    )
     fuel_model: str = Field(default="paper", description="Fuel model used as the optimiser's cost.")
 
 

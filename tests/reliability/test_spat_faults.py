@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ecodrive.cases import get_case
-from ecodrive.control.supervisor import SignalTrust, SignalTrustParams, spat_predicted_states
+from ecodrive.control.signal_trust import SignalTrust, SignalTrustParams, spat_predicted_states
 from ecodrive.control.types import Observation, PerceivedSignal, SignalAhead, SignalProgram, SpatMessage
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario, load_scenario, scenario_from_dict

@@ -24,8 +24,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from ecodrive.control.modes.base import ControllerParams
-from ecodrive.control.types import Observation
+from ecodrive.control.types import ControllerParams, Observation
 from ecodrive.vehicle.params import VehicleParams
 
 SafetyCause = Literal["", "gap_below_safe_distance", "non_finite_command"]

@@ -4,8 +4,14 @@ from __future__ import annotations
 
 STOP_TARGET_BEFORE_LINE_M = 0.25
 """The ego aims to stop with its front this far before the stop line (within the 0.5 m tolerance) [m]."""
-STOPPED_SPEED_MPS = 0.1
-"""Below this speed the ego counts as stopped [m/s]."""
+
+
+def stopped_at_line(
+    speed_mps: float, distance_to_line_m: float, stopped_speed_mps: float, zone_m: float
+) -> bool:
+    """Whether the ego stands still (below ``stopped_speed_mps``) with its front within ``zone_m`` before a
+    line."""
+    return speed_mps < stopped_speed_mps and 0.0 <= distance_to_line_m <= zone_m
 
 
 def stop_accel_mps2(speed_mps: float, distance_to_line_m: float) -> float:

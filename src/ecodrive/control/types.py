@@ -1,4 +1,9 @@
-"""The values that flow between the runner and the controller: :class:`Observation` in, :class:`Command` out.
+"""The controller's contract: the values that flow between the runner, the controller and its modes.
+
+:class:`Observation` in, :class:`Command` out; between them every mode implements :class:`Mode`: it sees an
+``Observation`` (and a small :class:`ModeContext` from the controller) and returns a :class:`Decision`.
+:class:`ControllerParams` holds the parameters the modes and the controller share. This module imports nothing of
+ecodrive's but the shared defaults, so every layer above can use it.
 
 Distances are measured along the route from the ego's front bumper; gaps are bumper to bumper. Times are absolute
 simulation times [s] unless the name says otherwise.
@@ -6,9 +11,19 @@ simulation times [s] unless the name says otherwise.
 
 from __future__ import annotations
 
+import enum
 import math
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass
+from typing import ClassVar, Literal, Protocol
+
+from ecodrive.defaults import (
+    COMFORT_ACCEL_MPS2,
+    COMFORT_DECEL_MPS2,
+    DEFAULT_TIME_WEIGHT_G_PER_S,
+    JERK_LIMIT_MPS3,
+    SENSOR_RANGE_M,
+    STOPPED_SPEED_MPS,
+)
 
 SignalState = Literal["G", "Y", "R"]
 
@@ -156,7 +171,7 @@ class Observation:
     """The next signal's light as the camera sees it; ``None`` beyond the camera's range (or without one)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Command:
     """What the controller asks of the vehicle for the next control period."""
 
@@ -170,5 +185,117 @@ class Command:
     """At an all-way stop after the full stop: hand the crossing to the simulator's right-of-way logic."""
     reason: str = ""
     """Why the mode is active (recorded when the mode changes)."""
-    info: dict[str, float] = field(default_factory=dict)
-    """Diagnostics for the trace (e.g. the recommended speed)."""
+    v_ref_mps: float = math.nan
+    """The reference speed of the active mode (recorded in the trace) [m/s]."""
+    safety_override: bool = False
+    """Whether the safety layer overrode the modes' command."""
+    spat_untrusted: bool = False
+    """Whether the next signal's SPaT was not trusted at this step."""
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Parameters shared by the modes and the high-level controller (units in the names)."""
+
+    control_period_s: float = 0.1
+    """Period at which the controller runs [s]."""
+    comfort_accel_mps2: float = COMFORT_ACCEL_MPS2
+    """Comfort acceleration limit for planned manoeuvres [m/s^2]."""
+    comfort_decel_mps2: float = COMFORT_DECEL_MPS2
+    """Comfort deceleration limit for planned manoeuvres (positive number) [m/s^2]."""
+    jerk_limit_mps3: float = JERK_LIMIT_MPS3
+    """Comfort jerk limit of planned profiles [m/s^3]."""
+    spat_range_m: float = 300.0
+    """V2I communication range: SPaT is received from signals closer than this [m]."""
+    sensor_range_m: float = SENSOR_RANGE_M
+    """Perception range for the lead vehicle [m]."""
+    v2v_range_m: float = 300.0
+    """V2V communication range [m]."""
+    stop_sign_wait_s: float = 5.0
+    """Wait at a STOP sign after the full stop (the paper's 5 s) [s]."""
+    stop_speed_mps: float = STOPPED_SPEED_MPS
+    """Below this speed the ego counts as stopped [m/s]."""
+    max_brake_decel_mps2: float = 8.0
+    """Emergency braking capability (the vehicle's limit) [m/s^2]."""
+    time_weight_g_per_s: float = DEFAULT_TIME_WEIGHT_G_PER_S
+    """Time weight of the modes that price time, as the DP's [g/s]."""
+
+
+class SpeedReference(Protocol):
+    """A distance-indexed reference speed, e.g. the Eco-Cruise DP profile."""
+
+    def speed_at(self, s_m: float) -> float:
+        """Reference speed at a position [m/s]."""
+        ...
+
+    def accel_at(self, s_m: float) -> float:
+        """Reference acceleration at a position [m/s^2]."""
+        ...
+
+
+class LeadVerdict(enum.Enum):
+    """The leader monitor's judgement of the lead."""
+
+    NORMAL = "normal"
+    ERRATIC = "erratic"
+    """Its acceleration fluctuates beyond the monitor's threshold."""
+    SLOW = "slow"
+    """Well below the reference speed for a while (and not erratic)."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Decision:
+    """One mode's answer at one step."""
+
+    accel_mps2: float
+    """Acceleration that carries out the decision over the next period [m/s^2] (0 for a mode that advises no
+    acceleration, such as the leader monitor)."""
+    speed_mps: float = math.nan
+    """The mode's reference speed [m/s]."""
+    applies: bool = True
+    """Whether the mode applies now (e.g. Pass-at-Green only while a pass in green is feasible)."""
+    finished: bool = False
+    """Whether the mode has done its job (a departure at its target speed, the wait at a STOP sign over, the ego
+    stopped at a red light's line, a lane change ended)."""
+    lane_change: int = 0
+    """Lane change requested: +1 left, -1 right, 0 none."""
+    lead_verdict: LeadVerdict | None = None
+    """The leader monitor's verdict (``None`` from the other modes)."""
+    label: str = ""
+    """The name the trace shows for this decision where it is not the mode's own (the Transition State's
+    ``speed-up`` or ``speed-down``)."""
+    reason: str = ""
+    """Short human-readable reason (logged on mode changes)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ModeContext:
+    """What the controller tells a mode besides the observation."""
+
+    horizon_m: float | None = None
+    """Eco-Cruise: the preview ends here, e.g. at the next mandatory stop line [m ahead]."""
+    reference_speed_mps: float | None = None
+    """The Eco-Cruise speed at the ego (the leader monitor's and Lane Change's reference; the Transition
+    State's target) [m/s]."""
+    lead_verdict: LeadVerdict | None = None
+    """Lane Change: the leader monitor's latest verdict."""
+
+
+NO_CONTEXT = ModeContext()
+"""The context of a mode that needs none."""
+
+
+class Mode(Protocol):
+    """A driving mode (or monitor): constructed with its parameters, reset at the start of a run, asked for a
+    :class:`Decision` every control step. Modes never import a backend or the runner."""
+
+    name: ClassVar[str]
+    """Registry name, also the trace's mode label."""
+
+    def reset(self) -> None:
+        """Forget any state (plans, filters, verdicts) from before."""
+        ...
+
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
+        """The mode's decision for this step."""
+        ...

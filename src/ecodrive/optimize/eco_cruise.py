@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ecodrive.defaults import COMFORT_ACCEL_MPS2, COMFORT_DECEL_MPS2, DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.errors import InfeasibleProblem
 from ecodrive.optimize import dp
 from ecodrive.optimize.profile import SpeedProfile
@@ -36,22 +37,6 @@ from ecodrive.scenario import ControllerSpec
 from ecodrive.units import GRAVITY_MPS2
 from ecodrive.vehicle.fuel import FuelModel
 from ecodrive.vehicle.params import VehicleParams
-
-DEFAULT_TIME_WEIGHT_G_PER_S = 1.5
-"""Default time weight w [g/s] of the DP and of every mode that prices time (PaG, Eco-Approach, Eco-Stop,
-Eco-Departure), so they all trade fuel against time alike.
-
-On the flat, the minimiser of (fuel rate + w) / v for the midsize sedan (paper model) is 9.5 m/s with w = 0,
-15.6 m/s (35 mph) with w = 0.25 g/s, 20.1 m/s (45 mph, arlington's highest limit) with 0.62 g/s and 21.7 m/s
-with 0.8 g/s; the DP cruises below that minimiser where the kinetic energy of speeding up would be lost at the
-next stop or lower limit. With 0.8 g/s the arlington profile cruises 0.5 m/s below the limits on average (at most
-1.02 m/s), with 1.5 g/s at the limits except where a stop or a lower limit follows, like the paper's Figure 8.
-
-The value was chosen with the closed loop, and this is said plainly: with 0.8 g/s the V2I case's trip on
-arlington took 12 % longer than SUMO's GLOSA-equipped driver (528 s vs 472 s), which no user would accept from an
-eco-driving feature; with 1.5 g/s it takes 3 % longer (488 s) and uses as much fuel as with 0.8 g/s (329 g by
-the paper model). As a price, 1.5 g/s is 5.4 kg (7.2 L) of fuel per hour, about the fuel cost a driver attaches to
-an hour of travel at common values of time."""
 
 _POS_TOL_M = 1e-6
 """Features closer than this are one node [m]."""
@@ -71,10 +56,10 @@ class DPConfig:
     time_weight_g_per_s: float = DEFAULT_TIME_WEIGHT_G_PER_S
     """Time weight w of the cost fuel + w x time [g/s] (ignored with a trip-time budget). See
     :data:`DEFAULT_TIME_WEIGHT_G_PER_S` for the choice of the default."""
-    comfort_accel_mps2: float = 1.5
-    """Comfort acceleration limit (ControllerParams' default) [m/s^2]."""
-    comfort_decel_mps2: float = 2.0
-    """Comfort deceleration limit, a positive number (ControllerParams' default) [m/s^2]."""
+    comfort_accel_mps2: float = COMFORT_ACCEL_MPS2
+    """Comfort acceleration limit [m/s^2]."""
+    comfort_decel_mps2: float = COMFORT_DECEL_MPS2
+    """Comfort deceleration limit, a positive number [m/s^2]."""
     trip_time_tol_s: float = 0.5
     """With a trip-time budget T, the bisection stops once the trip time lies in [T - tol, T] [s]."""
     max_bisection_steps: int = 60

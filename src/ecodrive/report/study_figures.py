@@ -428,7 +428,7 @@ def car_following_figure(
     """
     _check_trace(df, REQUIRED_FOLLOWING_COLUMNS, "car-following trace")
     if follow_gap_m is None:
-        from ecodrive.control.supervisor import ControllerConfig
+        from ecodrive.control.controller import ControllerConfig
 
         follow_gap_m = ControllerConfig().follow_enter_gap_m
     t = df["t_s"].to_numpy(float)

@@ -24,9 +24,10 @@ import numpy as np
 
 from ecodrive.atomic import write_json
 from ecodrive.cases import Case, GlosaOptions
-from ecodrive.control.modes.base import ControllerParams
-from ecodrive.control.supervisor import ControllerConfig, HighLevelController, MandatoryStop, ModeLogEntry
+from ecodrive.control.controller import ControllerConfig, HighLevelController, ModeLogEntry
+from ecodrive.control.mandatory import MandatoryStop
 from ecodrive.control.types import (
+    ControllerParams,
     Neighbour,
     Observation,
     PerceivedSignal,
@@ -244,9 +245,8 @@ def build_controller(
         car_following=case.car_following,
         lane_change=case.lane_change,
     )
-    return HighLevelController(
-        reference=profile, params=params, vehicle=vehicle, config=config, stops=tuple(stops)
-    )
+    fuel = get_fuel_model(scenario.controller.fuel_model, vehicle)
+    return HighLevelController(profile, params, vehicle, fuel, config=config, stops=tuple(stops))
 
 
 def _row(
@@ -424,10 +424,9 @@ def run_case(
                 control = EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction)
                 _backend_call(be, "apply", view, be.apply, control)
                 mode = cmd.mode
-                info = cmd.info
-                v_ref = info.get("v_ref_mps", math.nan)
-                override = bool(info.get("safety_override", 0.0))
-                spat_untrusted_steps += int(info.get("spat_untrusted", 0.0) > 0.0)
+                v_ref = cmd.v_ref_mps
+                override = cmd.safety_override
+                spat_untrusted_steps += int(cmd.spat_untrusted)
                 v_mid = 0.5 * (view.speed_mps + v_new)
             else:
                 _backend_call(be, "apply", view, be.apply, None)

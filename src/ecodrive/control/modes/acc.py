@@ -18,8 +18,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
-from ecodrive.control.types import LeadVehicle, Observation
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    LeadVehicle,
+    ModeContext,
+    Observation,
+    SpeedReference,
+)
 from ecodrive.vehicle.params import VehicleParams
 
 
@@ -94,12 +101,12 @@ def clamp_comfort(accel_mps2: float, controller: ControllerParams) -> float:
 
 def recommendation(
     obs: Observation, accel_mps2: float, controller: ControllerParams, active: bool, reason: str
-) -> Recommendation:
-    """A Recommendation whose speed is the one reached at the end of the next period [m/s]."""
+) -> Decision:
+    """A Decision whose speed is the one reached at the end of the next period [m/s]."""
     if not math.isfinite(accel_mps2):
         raise ValueError(f"non-finite acceleration {accel_mps2!r} at t = {obs.t_s:.2f} s")
     speed = max(0.0, obs.speed_mps + accel_mps2 * controller.control_period_s)
-    return Recommendation(speed_mps=speed, accel_mps2=accel_mps2, active=active, reason=reason)
+    return Decision(accel_mps2=accel_mps2, speed_mps=speed, applies=active, reason=reason)
 
 
 class AccMode:
@@ -138,7 +145,7 @@ class AccMode:
             p.closing_speed_gain_per_s,
         )
 
-    def update(self, obs: Observation) -> Recommendation:
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
         """min(cruise, follow), clipped to the comfort limits; inactive without a lead."""
         v_set = set_speed_mps(obs, self.reference)
         a = cruise_accel_mps2(obs.speed_mps, v_set, self.params.cruise_gain_per_s)

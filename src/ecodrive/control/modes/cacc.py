@@ -36,8 +36,15 @@ from ecodrive.control.modes.acc import (
     recommendation,
     set_speed_mps,
 )
-from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
-from ecodrive.control.types import LeadVehicle, Observation
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    LeadVehicle,
+    ModeContext,
+    Observation,
+    SpeedReference,
+)
 from ecodrive.vehicle.params import VehicleParams
 
 
@@ -216,7 +223,7 @@ class CaccMode:
         """Unclamped car-following acceleration (feedback + feed-forward) [m/s^2]."""
         return self.feedback_accel_mps2(obs, lead) + self.feedforward_accel_mps2(self._lagged(a_lead_mps2))
 
-    def update(self, obs: Observation) -> Recommendation:
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
         """min(cruise, follow), clipped to the comfort limits; inactive without a lead."""
         p = self.params
         v_set = set_speed_mps(obs, self.reference)

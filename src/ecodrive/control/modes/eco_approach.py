@@ -23,7 +23,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ecodrive.control.modes.base import ControllerParams, Recommendation
 from ecodrive.control.modes.pass_at_green import (
     SpeedLimitMap,
     Window,
@@ -40,7 +39,15 @@ from ecodrive.control.modes.profiles import (
     settle_speed_mps,
     stop_at,
 )
-from ecodrive.control.types import Observation, SignalState
+from ecodrive.control.stopping import stopped_at_line
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    ModeContext,
+    Observation,
+    SignalState,
+)
 from ecodrive.vehicle.params import VehicleParams
 
 
@@ -271,10 +278,8 @@ class EcoApproach:
     def stopped_at_line(self, obs: Observation) -> bool:
         """Whether the ego stands still at the line of the nearest signal."""
         msg = obs.spat[0] if obs.spat else None
-        return (
-            msg is not None
-            and obs.speed_mps < self.params.stop_speed_mps
-            and 0.0 <= msg.distance_m <= self.ap.stopped_zone_m
+        return msg is not None and stopped_at_line(
+            obs.speed_mps, msg.distance_m, self.params.stop_speed_mps, self.ap.stopped_zone_m
         )
 
     def _glide(self, obs: Observation, distance_m: float, windows: list[Window]) -> ApproachPlan | None:
@@ -299,7 +304,7 @@ class EcoApproach:
             self._tracker = PlanTracker(plan.profile, obs.t_s, 0.0)
             self.plans_made += 1
 
-    def update(self, obs: Observation) -> Recommendation:
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
         """Follow the approach plan, planning it when needed; hold the ego at the line once stopped.
 
         A new plan is made when the ego is off its plan; when the signal changes state, a glide is planned again
@@ -308,7 +313,9 @@ class EcoApproach:
         msg = obs.spat[0] if obs.spat else None
         if msg is None or msg.distance_m <= 0.0:
             self._forget(None)
-            return Recommendation(obs.speed_mps, 0.0, active=False, reason="no signal ahead in SPaT range")
+            return Decision(
+                accel_mps2=0.0, speed_mps=obs.speed_mps, applies=False, reason="no signal ahead in SPaT range"
+            )
         if msg.signal_id != self._signal_id:
             self._forget(msg.signal_id)
         dt = self.params.control_period_s
@@ -319,7 +326,7 @@ class EcoApproach:
             reason = (
                 "stopped at the line: green, ready to depart" if msg.state == "G" else "waiting for green"
             )
-            return Recommendation(0.0, a, reason=reason)
+            return Decision(accel_mps2=a, speed_mps=0.0, finished=True, reason=reason)
         tr, plan = self._tracker, self._plan
         state_changed = msg.state != self._state
         self._state = msg.state
@@ -356,4 +363,4 @@ class EcoApproach:
             a = line_guard_accel_mps2(
                 obs.speed_mps, a, d, dt, self.ap.line_guard_m, self.params.max_brake_decel_mps2
             )
-        return Recommendation(v, a, reason=reason)
+        return Decision(accel_mps2=a, speed_mps=v, reason=reason)

@@ -46,9 +46,8 @@ import math
 from dataclasses import dataclass, field
 
 from ecodrive.control.modes.acc import desired_gap_m, follow_accel_mps2
-from ecodrive.control.modes.base import ControllerParams, SpeedReference
 from ecodrive.control.modes.cacc import CaccMode, CaccParams, v2v_accel_mps2
-from ecodrive.control.types import LeadVehicle, Observation
+from ecodrive.control.types import ControllerParams, LeadVehicle, Observation, SpeedReference
 from ecodrive.vehicle.params import VehicleParams
 
 

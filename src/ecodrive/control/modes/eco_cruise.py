@@ -4,8 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
-from ecodrive.control.types import Observation
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    ModeContext,
+    Observation,
+    SpeedReference,
+)
 
 
 @dataclass(frozen=True)
@@ -42,14 +48,13 @@ class EcoCruise:
         """Preview distance at a speed [m]."""
         return max(speed_mps * self.tracking.preview_time_s, self.tracking.min_preview_m)
 
-    def update(self, obs: Observation, horizon_m: float | None = None) -> Recommendation:
-        """Track the reference; ``horizon_m`` caps the preview (e.g. at the next stop line)."""
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
+        """Track the reference; ``ctx.horizon_m`` caps the preview (e.g. at the next stop line)."""
         d = self.preview_m(obs.speed_mps)
+        horizon_m = ctx.horizon_m
         if horizon_m is not None:
             d = max(min(d, horizon_m), 1e-3)
         v_target = float(self.reference.speed_at(obs.s_m + d))
         a = track_speed_accel(obs.speed_mps, v_target, d)
         a = min(max(a, -self.params.comfort_decel_mps2), self.params.comfort_accel_mps2)
-        return Recommendation(
-            speed_mps=float(self.reference.speed_at(obs.s_m)), accel_mps2=a, reason="DP profile"
-        )
+        return Decision(accel_mps2=a, speed_mps=float(self.reference.speed_at(obs.s_m)), reason="DP profile")

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
 from ecodrive.control.modes.pass_at_green import accel_limit_mps2
 from ecodrive.control.modes.profiles import (
     JerkProfile,
@@ -21,7 +20,14 @@ from ecodrive.control.modes.profiles import (
     profile_cost_g,
     speed_change,
 )
-from ecodrive.control.types import Observation
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    ModeContext,
+    Observation,
+    SpeedReference,
+)
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
@@ -154,8 +160,8 @@ class EcoDeparture:
         """The departure being followed, if any."""
         return self._plan
 
-    def finished(self, t_s: float) -> bool:
-        """Whether the planned departure has reached its target speed by ``t_s``."""
+    def _finished(self, t_s: float) -> bool:
+        """Whether the planned departure has reached its target speed by ``t_s`` (``Decision.finished``)."""
         tr = self._tracker
         return tr is not None and t_s - tr.t0_s >= tr.profile.duration_s
 
@@ -197,10 +203,10 @@ class EcoDeparture:
         self._tracker = PlanTracker(plan.profile, obs.t_s, obs.s_m)
         self.plans_made += 1
 
-    def update(self, obs: Observation) -> Recommendation:
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
         """Follow the departure, planning it when needed."""
         tr = self._tracker
-        restarted = tr is not None and self.finished(obs.t_s) and obs.speed_mps < self.params.stop_speed_mps
+        restarted = tr is not None and self._finished(obs.t_s) and obs.speed_mps < self.params.stop_speed_mps
         if tr is None or restarted or not tr.on_track(obs.t_s, obs.s_m, obs.speed_mps, self.dep.tracking):
             self._plan_now(obs)
         assert self._tracker is not None and self._plan is not None
@@ -209,8 +215,15 @@ class EcoDeparture:
         )
         a = min(max(a, -self.params.comfort_decel_mps2), self.params.comfort_accel_mps2)
         p = self._plan
-        if self.finished(obs.t_s):
-            return Recommendation(v, a, reason=f"departure done at {p.target_speed_mps:.1f} m/s")
-        return Recommendation(
-            v, a, reason=f"departing to {p.target_speed_mps:.1f} m/s, peak {p.peak_accel_mps2:.2f} m/s^2"
+        if self._finished(obs.t_s):
+            return Decision(
+                accel_mps2=a,
+                speed_mps=v,
+                finished=True,
+                reason=f"departure done at {p.target_speed_mps:.1f} m/s",
+            )
+        return Decision(
+            accel_mps2=a,
+            speed_mps=v,
+            reason=f"departing to {p.target_speed_mps:.1f} m/s, peak {p.peak_accel_mps2:.2f} m/s^2",
         )

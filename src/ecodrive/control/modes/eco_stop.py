@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.control.modes.base import ControllerParams, Recommendation
 from ecodrive.control.modes.eco_approach import (
     gentlest_stop,
     line_guard_accel_mps2,
@@ -39,10 +38,33 @@ from ecodrive.control.modes.profiles import (
     settle_speed_mps,
     stop_distance_m,
 )
-from ecodrive.control.types import Observation
+from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M, stop_accel_mps2
+from ecodrive.control.types import NO_CONTEXT, ControllerParams, Decision, ModeContext, Observation
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
+
+CREEP_MAX_SPEED_MPS = 2.0
+"""Top speed of the creep up to a STOP line after stopping short of it behind a queue (walking pace) [m/s]."""
+CREEP_ACCEL_MPS2 = 0.8
+"""Acceleration of that creep: about half the comfort acceleration, for a manoeuvre of a few metres [m/s^2]."""
+CREEP_SETTLE_S = 0.5
+"""The creep reaches its target speed within this time (proportional speed control) [s]."""
+CREEP_DECEL_MPS2 = 0.5
+"""The creep's target speed is the one that stops on the line at this deceleration [m/s^2]."""
+CREEP_STOP_LAW_M = 3.0
+"""Within this distance of the line the terminal stop law caps the creep [m]."""
+
+
+def creep_accel_mps2(speed_mps: float, distance_to_line_m: float, params: ControllerParams) -> float:
+    """Acceleration that creeps up to a stop line at walking pace and stops on it [m/s^2]."""
+    room = max(distance_to_line_m - STOP_TARGET_BEFORE_LINE_M, 0.0)
+    v_target = min(CREEP_MAX_SPEED_MPS, (2.0 * CREEP_DECEL_MPS2 * room) ** 0.5)
+    a = (v_target - speed_mps) / CREEP_SETTLE_S
+    a = min(max(a, -params.comfort_decel_mps2), CREEP_ACCEL_MPS2)
+    if distance_to_line_m < CREEP_STOP_LAW_M:
+        return min(a, stop_accel_mps2(speed_mps, distance_to_line_m))
+    return a
 
 
 @dataclass(frozen=True)
@@ -232,20 +254,26 @@ class EcoStop:
         d = stop_distance_m(speed_mps, accel_mps2, self.sp.min_stop_decel_mps2, self.params.jerk_limit_mps3)
         return d + self.sp.activation_margin_m
 
-    def update(self, obs: Observation) -> Recommendation:
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
         """Approach, stop, wait; inactive (and :attr:`ready_to_depart`) once the wait is over."""
         sign = obs.next_stop_sign
         if sign is None or sign.distance_m < -self.sp.stopped_zone_m:
             self._forget(None)
-            return Recommendation(obs.speed_mps, 0.0, active=False, reason="no STOP sign ahead")
+            return Decision(
+                accel_mps2=0.0, speed_mps=obs.speed_mps, applies=False, reason="no STOP sign ahead"
+            )
         if sign.id != self._sign_id:
             self._forget(sign.id)
         dt = self.params.control_period_s
         d = sign.distance_m
         if self._ready:
             why = "" if obs.junction_clear else " (junction not clear yet)"
-            return Recommendation(
-                0.0, 0.0, active=False, reason=f"waited at STOP sign {sign.id}: ready to depart{why}"
+            return Decision(
+                accel_mps2=0.0,
+                speed_mps=0.0,
+                applies=False,
+                finished=True,
+                reason=f"waited at STOP sign {sign.id}: ready to depart{why}",
             )
         at_line = obs.speed_mps < self.params.stop_speed_mps and d <= self.sp.stopped_zone_m
         if self._stopped_since_s is None and at_line:
@@ -255,14 +283,29 @@ class EcoStop:
             waited = obs.t_s - self._stopped_since_s
             if waited + 1e-9 >= self.params.stop_sign_wait_s:
                 self._ready = True
-                return Recommendation(
-                    0.0, 0.0, active=False, reason=f"waited {waited:.1f} s: ready to depart"
+                return Decision(
+                    accel_mps2=0.0,
+                    speed_mps=0.0,
+                    applies=False,
+                    finished=True,
+                    reason=f"waited {waited:.1f} s: ready to depart",
                 )
             a = standstill_accel_mps2(obs.speed_mps, dt, self.params.comfort_decel_mps2)
-            return Recommendation(0.0, a, reason=f"stopped at STOP sign {sign.id}, waited {waited:.1f} s")
+            return self._creep_or(
+                obs,
+                d,
+                Decision(
+                    accel_mps2=a,
+                    speed_mps=0.0,
+                    reason=f"stopped at STOP sign {sign.id}, waited {waited:.1f} s",
+                ),
+            )
         if self._tracker is None and d > self.activation_distance_m(obs.speed_mps, obs.accel_mps2):
-            return Recommendation(
-                obs.speed_mps, 0.0, active=False, reason="STOP sign beyond the activation distance"
+            return Decision(
+                accel_mps2=0.0,
+                speed_mps=obs.speed_mps,
+                applies=False,
+                reason="STOP sign beyond the activation distance",
             )
         tr = self._tracker
         if tr is not None and not tr.on_track(obs.t_s, self._d0_m - d, obs.speed_mps, self.sp.tracking):
@@ -300,4 +343,15 @@ class EcoStop:
         a = line_guard_accel_mps2(
             obs.speed_mps, a, d, dt, self.sp.line_guard_m, self.params.max_brake_decel_mps2
         )
-        return Recommendation(v, a, reason=reason)
+        return self._creep_or(obs, d, Decision(accel_mps2=a, speed_mps=v, reason=reason))
+
+    def _creep_or(self, obs: Observation, distance_m: float, decision: Decision) -> Decision:
+        """``decision``, or a creep up to the line when the ego has stopped short of it (behind a queue that
+        has since moved on)."""
+        if obs.speed_mps < CREEP_MAX_SPEED_MPS and distance_m > self.sp.stopped_zone_m:
+            a = creep_accel_mps2(obs.speed_mps, distance_m, self.params)
+            sign_id = obs.next_stop_sign.id if obs.next_stop_sign is not None else ""
+            return Decision(
+                accel_mps2=a, speed_mps=obs.speed_mps, reason=f"creeping up to STOP sign {sign_id}"
+            )
+        return decision

@@ -44,8 +44,16 @@ from ecodrive.control.modes.acc import (
     recommendation,
     set_speed_mps,
 )
-from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
-from ecodrive.control.types import Neighbour, Observation
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    LeadVerdict,
+    ModeContext,
+    Neighbour,
+    Observation,
+    SpeedReference,
+)
 from ecodrive.vehicle.params import VehicleParams
 
 LaneChangeState = Literal["idle", "changing", "done", "aborted"]
@@ -254,6 +262,11 @@ class LaneChangeParams:
     max_duration_s: float = 10.0
     """Give up if the ego is not in the target lane by then: a lane change takes 3-8 s (Toledo & Zohar 2007)
     [s]."""
+    min_distance_to_intersection_m: float = 80.0
+    """No lane change is started closer than this to a signal or STOP sign: the intersection's approach zone
+    [m]."""
+    passed_line_m: float = 5.0
+    """A STOP line counts as ahead until the front is this far past it (the junction being crossed) [m]."""
 
     def __post_init__(self) -> None:
         if not self.max_duration_s > 0:
@@ -263,7 +276,7 @@ class LaneChangeParams:
 class LaneChangeMode:
     """Carry out a commanded lane change while returning to the Eco-Cruise speed (module docstring)."""
 
-    name = "lane_change"
+    name = "lane-change"
 
     def __init__(
         self,
@@ -341,7 +354,50 @@ class LaneChangeMode:
             )
         return clamp_comfort(a, self.controller)
 
-    def update(self, obs: Observation) -> Recommendation:
+    def _near_intersection(self, obs: Observation) -> bool:
+        d = self.params.min_distance_to_intersection_m
+        if obs.spat and obs.spat[0].distance_m < d:
+            return True
+        sign = obs.next_stop_sign
+        return sign is not None and -self.params.passed_line_m < sign.distance_m < d
+
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
+        """Carry on a change under way; when idle, start one behind an erratic or slow lead (``ctx.lead_verdict``)
+        if a gap is acceptable, outside an intersection's approach zone, towards the lane that gains most against
+        ``ctx.reference_speed_mps``. Applies while a change is under way; finished when it ended at this step."""
+        if self._state == "changing":
+            rec = self.track(obs)
+            changing = self._state == "changing"
+            return Decision(
+                accel_mps2=rec.accel_mps2,
+                speed_mps=rec.speed_mps,
+                applies=changing,
+                finished=not changing,
+                lane_change=self.requested_lane_change,
+                reason=rec.reason,
+            )
+        verdict = ctx.lead_verdict
+        idle = Decision(accel_mps2=0.0, applies=False, reason="no lane change")
+        if verdict not in (LeadVerdict.ERRATIC, LeadVerdict.SLOW) or self._near_intersection(obs):
+            return idle
+        v_ref = ctx.reference_speed_mps if ctx.reference_speed_mps is not None else obs.speed_limit_mps
+        erratic = verdict is LeadVerdict.ERRATIC
+        choice = decide_lane_change(obs, self.params.gap, v_ref, leader_erratic=erratic)
+        if choice.direction == 0:
+            return idle
+        self.begin(choice.direction, obs)
+        rec = self.track(obs)
+        if self._state != "changing":
+            return idle
+        why = "erratic" if erratic else "slow"
+        return Decision(
+            accel_mps2=rec.accel_mps2,
+            speed_mps=rec.speed_mps,
+            lane_change=self.requested_lane_change,
+            reason=f"{why} leader: changing lanes ({rec.reason})",
+        )
+
+    def track(self, obs: Observation) -> Decision:
         """Advance the change (done / aborted) and recommend the speed towards Eco-Cruise."""
         if self._state == "changing":
             if obs.lane_index == self.target_lane:

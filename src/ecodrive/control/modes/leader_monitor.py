@@ -19,9 +19,15 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.modes.eco_cacc import LowPassFilter
-from ecodrive.control.types import Observation
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    LeadVerdict,
+    ModeContext,
+    Observation,
+)
 
 
 @dataclass(frozen=True)
@@ -91,6 +97,8 @@ class LeaderAssessment:
 class LeaderMonitor:
     """Sliding-window erratic / slow-leader detector (see the module docstring)."""
 
+    name = "leader-monitor"
+
     def __init__(self, controller: ControllerParams, params: LeaderMonitorParams | None = None) -> None:
         self.controller = controller
         self.params = params if params is not None else LeaderMonitorParams()
@@ -125,7 +133,24 @@ class LeaderMonitor:
             return math.nan
         return math.sqrt(sum(self._fast_sq) / n)
 
-    def update(self, obs: Observation, reference_speed_mps: float | None = None) -> LeaderAssessment:
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
+        """The verdict on the lead as a :class:`Decision` (``lead_verdict``; no acceleration advice): applies
+        while there is a lead; ``ctx.reference_speed_mps`` is the speed a slow lead is measured against."""
+        a = self.assess(obs, ctx.reference_speed_mps)
+        if a.lead_id is None:
+            return Decision(accel_mps2=0.0, applies=False, lead_verdict=LeadVerdict.NORMAL, reason="no lead")
+        if a.erratic:
+            verdict, why = (
+                LeadVerdict.ERRATIC,
+                f"lead {a.lead_id} erratic (RMS {a.fast_accel_rms_mps2:.2f} m/s^2)",
+            )
+        elif a.slow:
+            verdict, why = LeadVerdict.SLOW, f"lead {a.lead_id} slow for {a.slow_for_s:.1f} s"
+        else:
+            verdict, why = LeadVerdict.NORMAL, f"lead {a.lead_id} normal"
+        return Decision(accel_mps2=0.0, lead_verdict=verdict, reason=why)
+
+    def assess(self, obs: Observation, reference_speed_mps: float | None = None) -> LeaderAssessment:
         """Add this step's observation of the lead and judge it; ``reference_speed_mps`` defaults to the
         limit."""
         p = self.params

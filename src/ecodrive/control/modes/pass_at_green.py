@@ -30,7 +30,6 @@ from typing import Literal, Protocol
 
 import numpy as np
 
-from ecodrive.control.modes.base import ControllerParams, Recommendation, SpeedReference
 from ecodrive.control.modes.profiles import (
     JerkProfile,
     PlanTracker,
@@ -41,7 +40,15 @@ from ecodrive.control.modes.profiles import (
     stop_distance_m,
 )
 from ecodrive.control.modes.transition import transition_duration_s, transition_samples
-from ecodrive.control.types import Observation, SpatMessage
+from ecodrive.control.types import (
+    NO_CONTEXT,
+    ControllerParams,
+    Decision,
+    ModeContext,
+    Observation,
+    SpatMessage,
+    SpeedReference,
+)
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.dynamics import accel_limits_mps2
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
@@ -459,11 +466,11 @@ class PassAtGreen:
         """The pass being followed, if any."""
         return self._plan if self._tracker is not None else None
 
-    def _inactive(self, obs: Observation, reason: str) -> Recommendation:
+    def _inactive(self, obs: Observation, reason: str) -> Decision:
         self._plan = None
         self._tracker = None
         self._plan_times = None
-        return Recommendation(obs.speed_mps, 0.0, active=False, reason=reason)
+        return Decision(accel_mps2=0.0, speed_mps=obs.speed_mps, applies=False, reason=reason)
 
     def _after_speed(self, obs: Observation, distance_m: float) -> float:
         """Speed to return to after the line: the reference there, else the current speed (at least the
@@ -488,7 +495,7 @@ class PassAtGreen:
             times = self._plan_times = (arrival, rear)
         return arrival_acceptable(times[0], times[1], msg, obs.t_s, self.pag)
 
-    def update(self, obs: Observation) -> Recommendation:
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
         """Follow the pass plan for the nearest signal, planning it when needed; inactive if no pass is
         feasible."""
         msg = obs.spat[0] if obs.spat else None
@@ -543,8 +550,8 @@ class PassAtGreen:
         )
         a = min(max(a, -self.params.comfort_decel_mps2), self.params.comfort_accel_mps2)
         p = self._plan
-        return Recommendation(
-            v,
-            a,
+        return Decision(
+            accel_mps2=a,
+            speed_mps=v,
             reason=f"{p.option} to {p.target_speed_mps:.1f} m/s, at the line at t = {p.arrival_time_s:.1f} s",
         )

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ecodrive.control.types import NO_CONTEXT, Decision, ModeContext, Observation
+
 SECONDS_PER_MPS = 4.0
 """Duration of the transition per m/s of speed change, the factor 4 of eq. (18) and (20) [s per m/s]."""
 
@@ -112,3 +114,62 @@ class TransitionState:
     def done(self, t_s: float) -> bool:
         """Whether the transition has reached its target speed at ``t_s``."""
         return t_s - self.t_trig_s >= self.duration_s
+
+
+@dataclass(frozen=True)
+class TransitionParams:
+    """When the Transition State is used after a V2I manoeuvre, and how it is tracked."""
+
+    trigger_mps: float = 1.0
+    """A return to Eco-Cruise with a speed difference above this uses the Transition State; below, the Eco-Cruise
+    tracking closes the difference without a noticeable jump [m/s]."""
+    done_mps: float = 0.3
+    """The Transition State ends early when the speed is this close to the Eco-Cruise speed [m/s]."""
+    gain_per_s: float = 1.0
+    """Feedback gain tracking the Transition State's speed (a 1 s time constant) [1/s]."""
+
+
+class TransitionMode:
+    """The Transition State (Speed-Up / Speed-Down, eq. 17-20) as a mode.
+
+    :meth:`reset` arms it: the next :meth:`decide` starts a transition from the ego's speed to
+    ``ctx.reference_speed_mps`` (the Eco-Cruise speed at the ego) if they differ by more than ``trigger_mps``.
+    Further decisions follow it; it applies until its duration is over or the speed is within ``done_mps`` of the
+    Eco-Cruise speed, then it is finished until the next reset. The decision's ``label`` is ``speed-up`` or
+    ``speed-down``.
+    """
+
+    name = "transition"
+
+    def __init__(self, params: TransitionParams | None = None) -> None:
+        self.params = params if params is not None else TransitionParams()
+        self.reset()
+
+    def reset(self) -> None:
+        """Arm: the next decision starts a transition (or finishes at once if none is needed)."""
+        self._armed = True
+        self._state: TransitionState | None = None
+
+    def decide(self, obs: Observation, ctx: ModeContext = NO_CONTEXT) -> Decision:
+        """Follow the transition towards ``ctx.reference_speed_mps``."""
+        v_ec = ctx.reference_speed_mps if ctx.reference_speed_mps is not None else obs.speed_limit_mps
+        p = self.params
+        if self._armed:
+            self._armed = False
+            if abs(obs.speed_mps - v_ec) > p.trigger_mps:
+                self._state = TransitionState(obs.speed_mps, v_ec, obs.t_s)
+        tr = self._state
+        if tr is not None and (tr.done(obs.t_s) or abs(obs.speed_mps - v_ec) < p.done_mps):
+            self._state = tr = None
+        if tr is None:
+            return Decision(
+                accel_mps2=0.0, speed_mps=v_ec, applies=False, finished=True, reason="no transition"
+            )
+        v_tr = tr.speed_at(obs.t_s)
+        a = tr.accel_at(obs.t_s) + p.gain_per_s * (v_tr - obs.speed_mps)
+        return Decision(
+            accel_mps2=a,
+            speed_mps=v_tr,
+            label="speed-up" if tr.is_speed_up else "speed-down",
+            reason=f"Transition State from {tr.v_trig_mps:.1f} to {tr.v_target_mps:.1f} m/s",
+        )

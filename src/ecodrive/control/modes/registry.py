@@ -1,0 +1,102 @@
+"""Every mode by name: one registry, one way to build a mode.
+
+A mode is built from :class:`ModeDeps`: the shared :class:`~ecodrive.control.types.ControllerParams`, the vehicle,
+the Eco-Cruise reference, the fuel model the modes price fuel with (the scenario's) and :class:`ModeSettings`, the
+parameters of every mode (each class documents its defaults and their sources). :func:`build_mode` builds one mode
+by name; :data:`MODES` lists them. Every mode implements :class:`~ecodrive.control.types.Mode`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from ecodrive.control.modes.acc import AccMode, AccParams
+from ecodrive.control.modes.cacc import CaccMode, CaccParams
+from ecodrive.control.modes.eco_approach import EcoApproach, EcoApproachParams
+from ecodrive.control.modes.eco_cacc import EcoCaccMode, EcoCaccParams
+from ecodrive.control.modes.eco_cruise import EcoCruise, EcoCruiseParams
+from ecodrive.control.modes.eco_departure import EcoDeparture, EcoDepartureParams
+from ecodrive.control.modes.eco_stop import EcoStop, EcoStopParams
+from ecodrive.control.modes.lane_change import LaneChangeMode, LaneChangeParams
+from ecodrive.control.modes.leader_monitor import LeaderMonitor, LeaderMonitorParams
+from ecodrive.control.modes.pass_at_green import PassAtGreen, PassAtGreenParams
+from ecodrive.control.modes.transition import TransitionMode, TransitionParams
+from ecodrive.control.types import ControllerParams, Mode, SpeedReference
+from ecodrive.vehicle.fuel import FuelModel
+from ecodrive.vehicle.params import VehicleParams
+
+
+@dataclass(frozen=True)
+class ModeSettings:
+    """The parameters of every mode (each defaults to its class's documented defaults)."""
+
+    eco_cruise: EcoCruiseParams = field(default_factory=EcoCruiseParams)
+    pass_at_green: PassAtGreenParams = field(default_factory=PassAtGreenParams)
+    eco_approach: EcoApproachParams = field(default_factory=EcoApproachParams)
+    eco_departure: EcoDepartureParams = field(default_factory=EcoDepartureParams)
+    eco_stop: EcoStopParams = field(default_factory=EcoStopParams)
+    transition: TransitionParams = field(default_factory=TransitionParams)
+    acc: AccParams = field(default_factory=AccParams)
+    cacc: CaccParams = field(default_factory=CaccParams)
+    eco_cacc: EcoCaccParams = field(default_factory=EcoCaccParams)
+    leader_monitor: LeaderMonitorParams = field(default_factory=LeaderMonitorParams)
+    lane_change: LaneChangeParams = field(default_factory=LaneChangeParams)
+
+    def with_time_weight(self, time_weight_g_per_s: float) -> ModeSettings:
+        """The same settings with every mode that prices time using ``time_weight_g_per_s`` [g/s]."""
+        w = time_weight_g_per_s
+        return dataclasses.replace(
+            self,
+            pass_at_green=dataclasses.replace(self.pass_at_green, time_weight_g_per_s=w),
+            eco_departure=dataclasses.replace(self.eco_departure, time_weight_g_per_s=w),
+            eco_stop=dataclasses.replace(self.eco_stop, time_weight_g_per_s=w),
+        )
+
+
+@dataclass(frozen=True)
+class ModeDeps:
+    """What a mode is built from."""
+
+    params: ControllerParams
+    vehicle: VehicleParams
+    reference: SpeedReference
+    """The Eco-Cruise profile."""
+    fuel_model: FuelModel
+    """The model the modes that price fuel use (Pass-at-Green, Eco-Departure, Eco-Stop)."""
+    settings: ModeSettings = field(default_factory=ModeSettings)
+
+
+MODES: dict[str, Callable[[ModeDeps], Mode]] = {
+    EcoCruise.name: lambda d: EcoCruise(d.reference, d.params, d.settings.eco_cruise),
+    PassAtGreen.name: lambda d: PassAtGreen(
+        d.params, d.vehicle, d.reference, pag=d.settings.pass_at_green, fuel_model=d.fuel_model
+    ),
+    EcoApproach.name: lambda d: EcoApproach(d.params, d.vehicle, d.settings.eco_approach),
+    EcoDeparture.name: lambda d: EcoDeparture(
+        d.params, d.vehicle, d.reference, departure=d.settings.eco_departure, fuel_model=d.fuel_model
+    ),
+    EcoStop.name: lambda d: EcoStop(d.params, d.vehicle, stop=d.settings.eco_stop, fuel_model=d.fuel_model),
+    TransitionMode.name: lambda d: TransitionMode(d.settings.transition),
+    AccMode.name: lambda d: AccMode(d.params, d.vehicle, d.settings.acc, reference=d.reference),
+    CaccMode.name: lambda d: CaccMode(d.params, d.vehicle, d.settings.cacc, reference=d.reference),
+    EcoCaccMode.name: lambda d: EcoCaccMode(d.params, d.vehicle, d.settings.eco_cacc, reference=d.reference),
+    LeaderMonitor.name: lambda d: LeaderMonitor(d.params, d.settings.leader_monitor),
+    LaneChangeMode.name: lambda d: LaneChangeMode(
+        d.params, d.vehicle, d.settings.lane_change, reference=d.reference
+    ),
+}
+"""Every mode's builder by registry name."""
+
+
+def build_mode(name: str, deps: ModeDeps) -> Mode:
+    """A new mode by registry name (a clear error for an unknown name)."""
+    try:
+        builder = MODES[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, list(MODES), n=1)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        raise ValueError(f"unknown mode {name!r}{hint} (known: {', '.join(MODES)})") from None
+    return builder(deps)

@@ -29,27 +29,24 @@ def one_run(job: tuple[str, str, int]) -> tuple[str, str, int, float, float]:
     """(condition, case, seed) -> (condition, case, seed, fuel [g], fuel HBEFA4 [g])."""
     condition, case_name, seed = job
     from ecodrive.cases import get_case
-    from ecodrive.control import supervisor
-    from ecodrive.control.modes.cacc import CaccMode, CaccParams
+    from ecodrive.control.modes.cacc import CaccParams
+    from ecodrive.control.modes.registry import ModeSettings
     from ecodrive.scenario import load_scenario
     from ecodrive.sim.runner import run_case
     from ecodrive.sim.sumo import SumoBackend
     from ecodrive.sim.sumo.demand import DemandOptions
 
+    settings = ModeSettings()
     if condition == "ff-filter":
         h = CaccParams().time_gap_s
-        params = CaccParams(feedforward_lag_s=h, feedforward_gain=1.0)
-
-        def cacc_with_filter(*args: object, **kw: object) -> CaccMode:
-            return CaccMode(*args, params=params, **kw)  # type: ignore[arg-type]
-
-        supervisor.CaccMode = cacc_with_filter  # type: ignore[assignment,misc]
+        settings = ModeSettings(cacc=CaccParams(feedforward_lag_s=h, feedforward_gain=1.0))
     options = DemandOptions(normal_sigma=0.0) if condition == "no-dawdling" else DemandOptions()
     result = run_case(
         load_scenario("arlington"),
         get_case(case_name),
         backend=SumoBackend(demand_options=options),
         seed=seed,
+        mode_settings=settings,
     )
     return condition, case_name, seed, float(result.summary["fuel_g"]), float(result.summary["fuel_g_hbefa"])
 

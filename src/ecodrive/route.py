@@ -115,14 +115,9 @@ class Route:
     def from_scenario(cls, scenario: Scenario) -> Route:
         """Build the route of a validated scenario."""
         segs = scenario.route.segments
-        lengths = np.array([s.length_m for s in segs], dtype=float)
-        ends = np.cumsum(lengths)
-        starts = ends - lengths
         elev = [scenario.route.start_elevation_m]
         for s in segs:
             elev.append(elev[-1] if s.end_elevation_m is None else s.end_elevation_m)
-        elev_arr = np.array(elev, dtype=float)
-        grades = np.arctan(np.diff(elev_arr) / lengths)
         signals = tuple(
             Signal(sid, s.position_m, s.cycle_s, s.green_s, s.yellow_s, s.offset_s)
             for sid, s in zip(scenario.signal_ids(), scenario.route.signals, strict=True)
@@ -131,16 +126,63 @@ class Route:
             StopSign(sid, s.position_m)
             for sid, s in zip(scenario.stop_sign_ids(), scenario.route.stop_signs, strict=True)
         )
-        return cls(
-            name=scenario.name,
-            segment_start_m=starts,
-            segment_end_m=ends,
-            segment_speed_limit_mps=np.array([s.speed_limit_mps for s in segs], dtype=float),
-            segment_grade_rad=grades,
-            boundary_elevation_m=elev_arr,
-            signals=tuple(sorted(signals, key=lambda x: x.position_m)),
-            stop_signs=tuple(sorted(stops, key=lambda x: x.position_m)),
+        return cls.from_arrays(
+            scenario.name,
+            segment_length_m=[s.length_m for s in segs],
+            speed_limit_mps=[s.speed_limit_mps for s in segs],
+            boundary_elevation_m=elev,
+            signals=signals,
+            stop_signs=stops,
             lanes_per_direction=scenario.route.lanes_per_direction,
+        )
+
+    @classmethod
+    def from_arrays(
+        cls,
+        name: str,
+        segment_length_m: ArrayLike,
+        speed_limit_mps: ArrayLike,
+        boundary_elevation_m: ArrayLike | None = None,
+        signals: tuple[Signal, ...] = (),
+        stop_signs: tuple[StopSign, ...] = (),
+        lanes_per_direction: int = 1,
+    ) -> Route:
+        """A route from plain arrays: the length and speed limit of each segment, the elevation at each of the
+        ``n + 1`` segment boundaries (flat when omitted), the signals and STOP signs (in any order) and the lanes
+        per direction. Raises ``ValueError`` naming the array that is not valid."""
+        lengths = np.asarray(segment_length_m, dtype=float)
+        limits = np.asarray(speed_limit_mps, dtype=float)
+        if lengths.ndim != 1 or lengths.size == 0:
+            raise ValueError("segment_length_m must be a non-empty 1-D array")
+        if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+            raise ValueError("segment_length_m must be finite and positive")
+        if limits.shape != lengths.shape or not np.all(np.isfinite(limits)) or np.any(limits <= 0):
+            raise ValueError("speed_limit_mps must hold one finite, positive limit per segment")
+        elev = (
+            np.zeros(lengths.size + 1)
+            if boundary_elevation_m is None
+            else np.asarray(boundary_elevation_m, float)
+        )
+        if elev.shape != (lengths.size + 1,) or not np.all(np.isfinite(elev)):
+            raise ValueError(
+                "boundary_elevation_m must hold one finite elevation per segment boundary (n + 1)"
+            )
+        if not (isinstance(lanes_per_direction, int) and lanes_per_direction >= 1):
+            raise ValueError("lanes_per_direction must be an integer >= 1")
+        ends = np.cumsum(lengths)
+        for item in (*signals, *stop_signs):
+            if not 0.0 < item.position_m < ends[-1]:
+                raise ValueError(f"{item.id} at {item.position_m} m is not on the route (0, {ends[-1]:g}) m")
+        return cls(
+            name=name,
+            segment_start_m=ends - lengths,
+            segment_end_m=ends,
+            segment_speed_limit_mps=limits,
+            segment_grade_rad=np.arctan(np.diff(elev) / lengths),
+            boundary_elevation_m=elev,
+            signals=tuple(sorted(signals, key=lambda x: x.position_m)),
+            stop_signs=tuple(sorted(stop_signs, key=lambda x: x.position_m)),
+            lanes_per_direction=lanes_per_direction,
         )
 
     def __post_init__(self) -> None:

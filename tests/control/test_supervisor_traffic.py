@@ -61,7 +61,7 @@ def _drive(case: str, lead_pos_m, lead_speed_mps, t0_s: float, s0_m: float, v0_m
         cmd = ctrl.step(obs)
         s, v, a = dynamics.step(CAR, s, v, cmd.accel_mps2, route.grade_at(s), 0.1)
         t = round(t + 0.1, 6)
-        rows.append((t, s, v, a, gap, cmd.mode, cmd.info.get("safety_override", 0.0)))
+        rows.append((t, s, v, a, gap, cmd.mode, float(cmd.safety_override)))
     return rows
 
 

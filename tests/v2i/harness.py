@@ -13,12 +13,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.control.modes.base import ControllerParams, Recommendation
 from ecodrive.control.modes.eco_approach import EcoApproach
 from ecodrive.control.modes.eco_departure import EcoDeparture
 from ecodrive.control.modes.eco_stop import EcoStop
 from ecodrive.control.modes.pass_at_green import PassAtGreen
-from ecodrive.control.types import Observation, SignalProgram, SpatMessage, StopSignAhead
+from ecodrive.control.types import (
+    ControllerParams,
+    Decision,
+    Observation,
+    SignalProgram,
+    SpatMessage,
+    StopSignAhead,
+)
 from ecodrive.route import Signal
 from ecodrive.vehicle.dynamics import step
 from ecodrive.vehicle.params import VehicleParams
@@ -148,18 +154,21 @@ def run_signal(
             break
         spat = (spat_message(signal, t, d, with_program),) if 0.0 < d <= spat_range else ()
         obs = observation(t, s, v, a, speed_limit_mps, spat)
-        rec: Recommendation
+        rec: Decision
         if departing:
-            rec, mode = departure.update(obs), departure.name
+            rec, mode = departure.decide(obs), departure.name
         elif d <= 0.0 or not spat:
-            rec, mode = Recommendation(v, settle_accel(a_cmd, params), reason="no signal ahead"), "hold"
+            rec, mode = (
+                Decision(speed_mps=v, accel_mps2=settle_accel(a_cmd, params), reason="no signal ahead"),
+                "hold",
+            )
         elif approach.stopped_at_line(obs) and spat[0].state == "G":
             departing = True
-            rec, mode = departure.update(obs), departure.name
+            rec, mode = departure.decide(obs), departure.name
         else:
-            rec, mode = pag.update(obs), pag.name
-            if not rec.active:
-                rec, mode = approach.update(obs), approach.name
+            rec, mode = pag.decide(obs), pag.name
+            if not rec.applies:
+                rec, mode = approach.decide(obs), approach.name
         trace.t_s.append(t)
         trace.s_m.append(s)
         trace.v_mps.append(v)
@@ -220,18 +229,18 @@ def run_stop_sign(
             break
         sign = StopSignAhead("stop1", d) if d >= -eco_stop.sp.stopped_zone_m else None
         obs = observation(t, s, v, a, speed_limit_mps, stop_sign=sign)
-        rec: Recommendation
+        rec: Decision
         if departing:
-            rec, mode = departure.update(obs), departure.name
+            rec, mode = departure.decide(obs), departure.name
         else:
-            rec, mode = eco_stop.update(obs), eco_stop.name
-            if not rec.active:
-                if eco_stop.ready_to_depart:
+            rec, mode = eco_stop.decide(obs), eco_stop.name
+            if not rec.applies:
+                if rec.finished:
                     departing = True
-                    rec, mode = departure.update(obs), departure.name
+                    rec, mode = departure.decide(obs), departure.name
                 else:
                     a_c = cruise_accel(v, speed_limit_mps, a_cmd, params)
-                    rec, mode = Recommendation(speed_limit_mps, a_c, reason="cruise"), "cruise"
+                    rec, mode = Decision(speed_mps=speed_limit_mps, accel_mps2=a_c, reason="cruise"), "cruise"
         trace.t_s.append(t)
         trace.s_m.append(s)
         trace.v_mps.append(v)

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.modes.eco_approach import EcoApproach, EcoApproachParams, plan_glide, plan_stop
 from ecodrive.control.modes.pass_at_green import green_windows
 from ecodrive.control.modes.profiles import stop_distance_m
+from ecodrive.control.types import ControllerParams
 from ecodrive.route import Signal
 from ecodrive.vehicle.params import VehicleParams
 
@@ -116,7 +116,7 @@ def test_holds_the_ego_at_the_line_until_it_is_asked_to_depart() -> None:
     signal = _long_red(100.0, 30.0)
     obs = observation(10.0, 99.75, 0.05, -0.5, 20.0, (spat_message(signal, 10.0, 0.25),))
     assert approach.stopped_at_line(obs)
-    rec = approach.update(obs)
+    rec = approach.decide(obs)
     assert rec.speed_mps == 0.0
     assert rec.accel_mps2 == pytest.approx(-0.5), "brings the last 0.05 m/s to rest within one period"
     assert rec.reason == "waiting for green"

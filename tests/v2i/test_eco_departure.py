@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.modes.eco_departure import (
     EcoDeparture,
     EcoDepartureParams,
     departure_candidates,
     plan_departure,
 )
+from ecodrive.control.types import ControllerParams
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S, DPConfig
 from ecodrive.optimize.eco_cruise import build_problem
 from ecodrive.route import Route
@@ -89,13 +89,13 @@ def test_accelerates_smoothly_from_rest_to_the_reference_speed() -> None:
     t, s, v, a = 0.0, 0.0, 0.0, 0.0
     cmds, speeds = [], []
     for _ in range(400):
-        rec = mode.update(observation(t, s, v, a, 20.0))
+        rec = mode.decide(observation(t, s, v, a, 20.0))
         cmds.append(rec.accel_mps2)
         speeds.append(v)
         s, v, a = step(CAR, s, v, rec.accel_mps2, 0.0, DT_S)
         t += DT_S
     cmd = np.array(cmds)
-    assert mode.finished(t)
+    assert mode.decide(observation(t, s, v, a, 20.0)).finished
     assert v == pytest.approx(target, abs=1e-3)
     assert max(speeds) <= target + 1e-3, "overshoot"
     assert np.all(cmd >= -1e-3), "braked during a departure"
@@ -106,5 +106,5 @@ def test_accelerates_smoothly_from_rest_to_the_reference_speed() -> None:
 
 def test_departs_to_the_reference_capped_by_the_speed_limit() -> None:
     mode = EcoDeparture(PARAMS, CAR, ConstantReference(25.0))
-    mode.update(observation(0.0, 0.0, 0.0, 0.0, 15.0))
+    mode.decide(observation(0.0, 0.0, 0.0, 0.0, 15.0))
     assert mode.plan is not None and mode.plan.target_speed_mps == pytest.approx(15.0)

@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.modes.eco_stop import EcoStop, EcoStopParams, plan_stop_sign, stop_candidates
-from ecodrive.control.types import StopSignAhead
+from ecodrive.control.types import ControllerParams, StopSignAhead
 from ecodrive.route import Route
 from ecodrive.scenario import scenario_from_dict
 from ecodrive.vehicle.fuel import get_fuel_model
@@ -75,15 +74,15 @@ def test_the_time_weight_moves_the_braking_point() -> None:
 def test_is_inactive_far_away_and_forgets_a_sign_once_past_it() -> None:
     eco_stop = EcoStop(PARAMS, CAR)
     far = observation(0.0, 0.0, 15.0, 0.0, 20.0, stop_sign=StopSignAhead("s1", 1000.0))
-    assert not eco_stop.update(far).active
+    assert not eco_stop.decide(far).applies
     near = observation(0.0, 900.0, 15.0, 0.0, 20.0, stop_sign=StopSignAhead("s1", 100.0))
-    assert eco_stop.update(near).active
+    assert eco_stop.decide(near).applies
     assert eco_stop.plan is not None
     other = observation(1.0, 1100.0, 15.0, 0.0, 20.0, stop_sign=StopSignAhead("s2", 100.0))
-    eco_stop.update(other)
+    eco_stop.decide(other)
     assert not eco_stop.ready_to_depart and eco_stop.stopped_since_s is None
     none = observation(2.0, 1300.0, 15.0, 0.0, 20.0)
-    assert not eco_stop.update(none).active
+    assert not eco_stop.decide(none).applies
     assert eco_stop.plan is None
 
 

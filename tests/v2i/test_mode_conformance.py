@@ -13,12 +13,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ecodrive.control.modes import eco_approach, eco_departure, eco_stop, pass_at_green, profiles, transition
-from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.modes.eco_approach import EcoApproach
 from ecodrive.control.modes.eco_departure import EcoDeparture
 from ecodrive.control.modes.eco_stop import EcoStop
 from ecodrive.control.modes.pass_at_green import PassAtGreen
-from ecodrive.control.types import SignalProgram, SpatMessage, StopSignAhead
+from ecodrive.control.types import ControllerParams, SignalProgram, SpatMessage, StopSignAhead
 from ecodrive.vehicle.params import VehicleParams
 
 from .harness import ConstantReference, observation
@@ -63,7 +62,7 @@ def observations(draw: st.DrawFn):  # type: ignore[no-untyped-def]
 def test_every_mode_gives_a_finite_bounded_repeatable_recommendation(obs) -> None:  # type: ignore[no-untyped-def]
     for mode in _modes():
         assert isinstance(mode.name, str) and mode.name
-        rec = mode.update(obs)
+        rec = mode.decide(obs)
         assert math.isfinite(rec.speed_mps) and math.isfinite(rec.accel_mps2), mode.name
         assert rec.speed_mps >= 0.0, mode.name
         assert -PARAMS.max_brake_decel_mps2 - 1e-9 <= rec.accel_mps2 <= PARAMS.comfort_accel_mps2 + 1e-9, (
@@ -71,7 +70,7 @@ def test_every_mode_gives_a_finite_bounded_repeatable_recommendation(obs) -> Non
         )
         assert isinstance(rec.reason, str) and rec.reason, mode.name
         mode.reset()
-        again = mode.update(obs)
+        again = mode.decide(obs)
         assert again == rec, f"{mode.name} depends on state left from before reset()"
 
 

@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.modes.pass_at_green import (
     PassAtGreen,
     PassAtGreenParams,
@@ -21,6 +20,7 @@ from ecodrive.control.modes.pass_at_green import (
     plan_pass,
 )
 from ecodrive.control.modes.transition import TransitionState
+from ecodrive.control.types import ControllerParams
 from ecodrive.route import Route, Signal
 from ecodrive.scenario import scenario_from_dict
 from ecodrive.vehicle.fuel import FuelModel, get_fuel_model
@@ -221,11 +221,11 @@ def test_follows_its_plan_without_re_planning() -> None:
 
 def test_is_inactive_without_a_signal_in_range_and_forgets_on_reset() -> None:
     pag = PassAtGreen(PARAMS, CAR)
-    rec = pag.update(observation(0.0, 0.0, 10.0, 0.0, LIMIT_MPS))
-    assert not rec.active
+    rec = pag.decide(observation(0.0, 0.0, 10.0, 0.0, LIMIT_MPS))
+    assert not rec.applies
     signal = Signal("tl", 200.0, 90.0, 45.0, 4.0, 0.0)
     obs = observation(0.0, 0.0, 15.0, 0.0, LIMIT_MPS, (spat_message(signal, 0.0, 200.0),))
-    assert pag.update(obs).active
+    assert pag.decide(obs).applies
     assert pag.plan is not None
     pag.reset()
     assert pag.plan is None and pag.plans_made == 0

@@ -7,10 +7,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.modes.eco_approach import EcoApproach
 from ecodrive.control.modes.pass_at_green import PassAtGreen
 from ecodrive.control.modes.profiles import stop_distance_m
+from ecodrive.control.types import ControllerParams
 from ecodrive.route import Signal
 from ecodrive.vehicle.params import VehicleParams
 

@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.control.modes.base import ControllerParams, Mode
 from ecodrive.control.safety import SafetyLayer
-from ecodrive.control.types import LeadVehicle, Observation
+from ecodrive.control.types import ControllerParams, LeadVehicle, Mode, Observation
 from ecodrive.sim.v2x import V2VChannel, V2VChannelParams, V2VMessage
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import PaperFuelModel
@@ -191,7 +190,7 @@ def simulate(
                 speed_limit_mps=SPEED_LIMIT_MPS,
                 lead=lead,
             )
-            rec = c.mode.update(obs)
+            rec = c.mode.decide(obs)
             if safety:
                 res = layer.apply(obs, rec.accel_mps2)
                 a_cmd, tracks[c.id].overridden[k], tracks[c.id].causes[k] = (

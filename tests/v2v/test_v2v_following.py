@@ -11,10 +11,9 @@ import numpy as np
 import pytest
 
 from ecodrive.control.modes.acc import AccMode
-from ecodrive.control.modes.base import Mode
 from ecodrive.control.modes.cacc import CaccMode
 from ecodrive.control.modes.eco_cacc import EcoCaccMode, LowPassFilter
-from ecodrive.control.types import LeadVehicle
+from ecodrive.control.types import LeadVehicle, Mode
 from ecodrive.sim.v2x import V2VChannelParams
 
 from .harness import (
@@ -130,8 +129,8 @@ def test_eco_cacc_does_not_start_its_filter_from_a_stale_message() -> None:
     """A new lead whose last V2V message is 2 s old: its acceleration then says nothing of now, and the filter
     starts from 0; a fresh one starts it at the lead's acceleration."""
     stale, fresh = EcoCaccMode(CONTROLLER, VEHICLE), EcoCaccMode(CONTROLLER, VEHICLE)
-    stale.update(observation(20.0, LeadVehicle("a", 30.0, 20.0, 3.0, 2.0)))
-    fresh.update(observation(20.0, LeadVehicle("a", 30.0, 20.0, 3.0, 0.1)))
+    stale.decide(observation(20.0, LeadVehicle("a", 30.0, 20.0, 3.0, 2.0)))
+    fresh.decide(observation(20.0, LeadVehicle("a", 30.0, 20.0, 3.0, 0.1)))
     assert stale.filtered_lead_accel_mps2 == pytest.approx(0.0, abs=1e-12)
     assert fresh.filtered_lead_accel_mps2 == pytest.approx(3.0)
 
@@ -149,14 +148,14 @@ def test_following_again_behind_the_same_lead_starts_afresh(mode_name: str) -> N
     }[mode_name]
     seen, fresh = make(), make()
     for k in range(30):
-        seen.update(observation(20.0, LeadVehicle("a", 30.0, 20.0, -3.0, 0.1), t_s=0.1 * k))
+        seen.decide(observation(20.0, LeadVehicle("a", 30.0, 20.0, -3.0, 0.1), t_s=0.1 * k))
     # a situation where the stale state would change the command (not saturated, not cruise-limited)
     later_lead = {
         "cacc": LeadVehicle("a", 9.5, 5.0, 0.0, 0.1),
         "eco_cacc": LeadVehicle("a", 30.0, 0.0, 0.0, 0.1),
     }
     later = observation(6.0, later_lead[mode_name], t_s=33.0)
-    assert seen.update(later).accel_mps2 == pytest.approx(fresh.update(later).accel_mps2, abs=1e-9)
+    assert seen.decide(later).accel_mps2 == pytest.approx(fresh.decide(later).accel_mps2, abs=1e-9)
 
 
 def test_eco_cacc_answers_a_braking_beyond_comfort_within_a_second() -> None:
@@ -193,8 +192,8 @@ def test_cacc_feedforward_lag_filters_the_v2v_acceleration_with_its_time_constan
         for k in range(40):
             t, a = 0.1 * k, (1.0 if k >= 10 else 0.0)
             gap = 21.0  # CACC's desired gap at 20 m/s: the feedback is the same in both
-            rec = with_a.update(observation(20.0, LeadVehicle("lead", gap, 20.0, a, 0.1), t_s=t))
-            ref = without.update(observation(20.0, LeadVehicle("lead", gap, 20.0, 0.0, 0.1), t_s=t))
+            rec = with_a.decide(observation(20.0, LeadVehicle("lead", gap, 20.0, a, 0.1), t_s=t))
+            ref = without.decide(observation(20.0, LeadVehicle("lead", gap, 20.0, 0.0, 0.1), t_s=t))
             out.append((rec.accel_mps2 - ref.accel_mps2) / params.feedforward_gain)
         return out
 
@@ -270,19 +269,19 @@ def test_v2v_outage_mid_run_widens_the_gap_smoothly() -> None:
 def test_cacc_rejoins_when_v2v_returns() -> None:
     mode = CaccMode(CONTROLLER, VEHICLE)
     for k in range(100):
-        mode.update(observation(lead=LeadVehicle("lead", 30.0, 20.0, None), t_s=k * 0.1))
+        mode.decide(observation(lead=LeadVehicle("lead", 30.0, 20.0, None), t_s=k * 0.1))
     assert mode.cooperation_weight == 0.0
     for k in range(100, 200):
-        mode.update(observation(lead=LeadVehicle("lead", 30.0, 20.0, 0.0, 0.1), t_s=k * 0.1))
+        mode.decide(observation(lead=LeadVehicle("lead", 30.0, 20.0, 0.0, 0.1), t_s=k * 0.1))
     assert mode.cooperation_weight == 1.0
 
 
 def test_stale_v2v_acceleration_is_not_used() -> None:
     mode = CaccMode(CONTROLLER, VEHICLE)
     gap = mode.desired_gap_m(20.0)
-    fresh = mode.update(observation(lead=LeadVehicle("lead", gap, 20.0, -1.5, 0.1)))
+    fresh = mode.decide(observation(lead=LeadVehicle("lead", gap, 20.0, -1.5, 0.1)))
     mode.reset()
-    stale = mode.update(observation(lead=LeadVehicle("lead", gap, 20.0, -1.5, 2.0)))
+    stale = mode.decide(observation(lead=LeadVehicle("lead", gap, 20.0, -1.5, 2.0)))
     assert fresh.accel_mps2 == pytest.approx(-1.5 * mode.params.feedforward_gain)
     assert stale.accel_mps2 == pytest.approx(0.0)
 
@@ -291,8 +290,8 @@ def test_stale_v2v_acceleration_is_not_used() -> None:
 def test_mode_conformance(mode_name: str) -> None:
     """Every car-following mode: inactive without a lead, finite output within comfort limits, resettable."""
     mode = MODES[mode_name]()
-    free = mode.update(observation(speed_mps=10.0))
-    assert not free.active and free.accel_mps2 > 0.0  # heads for the set speed
+    free = mode.decide(observation(speed_mps=10.0))
+    assert not free.applies and free.accel_mps2 > 0.0  # heads for the set speed
     rng = np.random.default_rng(0)
     for k in range(300):
         lead = LeadVehicle(
@@ -301,10 +300,10 @@ def test_mode_conformance(mode_name: str) -> None:
             speed_mps=float(rng.uniform(0.0, 30.0)),
             accel_mps2=None if rng.random() < 0.3 else float(rng.uniform(-8.0, 3.0)),
         )
-        rec = mode.update(observation(speed_mps=float(rng.uniform(0.0, 30.0)), lead=lead, t_s=0.1 * k))
-        assert rec.active and math.isfinite(rec.accel_mps2) and rec.speed_mps >= 0.0
+        rec = mode.decide(observation(speed_mps=float(rng.uniform(0.0, 30.0)), lead=lead, t_s=0.1 * k))
+        assert rec.applies and math.isfinite(rec.accel_mps2) and rec.speed_mps >= 0.0
         assert -CONTROLLER.comfort_decel_mps2 <= rec.accel_mps2 <= CONTROLLER.comfort_accel_mps2
     mode.reset()
     again = MODES[mode_name]()
     obs = observation(lead=LeadVehicle("x", 25.0, 18.0, -0.5))
-    assert mode.update(obs) == again.update(obs)
+    assert mode.decide(obs) == again.decide(obs)

@@ -99,14 +99,14 @@ def test_lane_change_mode_requests_then_completes() -> None:
     obs = observation(speed_mps=15.0, lead=SLOW_LEAD)
     assert mode.requested_lane_change == 0 and mode.state == "idle"
     mode.begin(+1, obs)
-    rec = mode.update(obs)
-    assert rec.active and mode.requested_lane_change == +1 and mode.state == "changing"
+    rec = mode.track(obs)
+    assert rec.applies and mode.requested_lane_change == +1 and mode.state == "changing"
     # The current lead (12 m/s, 20 m ahead) still limits the ego until it has moved over.
     assert rec.accel_mps2 < 0.0
     # In the new lane, with nobody ahead, it heads back to the cruise speed at the comfort limit.
     moved = observation(speed_mps=15.0, lane_index=1, t_s=3.0)
-    rec = mode.update(moved)
-    assert mode.state == "done" and mode.requested_lane_change == 0 and not rec.active
+    rec = mode.track(moved)
+    assert mode.state == "done" and mode.requested_lane_change == 0 and not rec.applies
     assert rec.accel_mps2 == pytest.approx(CONTROLLER.comfort_accel_mps2)
     assert rec.speed_mps > 15.0
 
@@ -114,10 +114,10 @@ def test_lane_change_mode_requests_then_completes() -> None:
 def test_lane_change_mode_aborts_when_the_gap_closes() -> None:
     mode = LaneChangeMode(CONTROLLER, VEHICLE)
     mode.begin(+1, observation(lead=SLOW_LEAD))
-    mode.update(observation(lead=SLOW_LEAD, t_s=0.1))
+    mode.track(observation(lead=SLOW_LEAD, t_s=0.1))
     assert mode.requested_lane_change == +1
     closing = observation(lead=SLOW_LEAD, t_s=0.2, left_follower=Neighbour("f", 5.0, 25.0))
-    mode.update(closing)
+    mode.track(closing)
     assert mode.state == "aborted" and mode.requested_lane_change == 0
     assert "follower too close" in mode.reason
 
@@ -125,9 +125,9 @@ def test_lane_change_mode_aborts_when_the_gap_closes() -> None:
 def test_lane_change_mode_gives_up_after_max_duration() -> None:
     mode = LaneChangeMode(CONTROLLER, VEHICLE, LaneChangeParams(max_duration_s=5.0))
     mode.begin(+1, observation())
-    mode.update(observation(t_s=4.9))
+    mode.track(observation(t_s=4.9))
     assert mode.state == "changing"
-    mode.update(observation(t_s=5.1))
+    mode.track(observation(t_s=5.1))
     assert mode.state == "aborted" and mode.requested_lane_change == 0
 
 

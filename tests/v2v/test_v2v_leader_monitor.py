@@ -30,7 +30,7 @@ def _watch(
         if v + a * DT_S < 0.0:
             a = -v / DT_S
         lead = LeadVehicle(lead_id, gap_m, v, a if v2v else None, 0.1)
-        out.append(mon.update(observation(lead=lead, t_s=k * DT_S)))
+        out.append(mon.assess(observation(lead=lead, t_s=k * DT_S)))
         v += a * DT_S
     return out
 
@@ -78,7 +78,7 @@ def test_slow_depends_on_the_reference_and_on_distance() -> None:
     mon = LeaderMonitor(CONTROLLER)
     for k in range(200):
         # Eco-Cruise asks for only 13 m/s here: a lead at 12 m/s is not holding the ego back.
-        res = mon.update(
+        res = mon.assess(
             observation(lead=LeadVehicle("lead", 30.0, 12.0), t_s=k * DT_S), reference_speed_mps=13.0
         )
     assert not res.slow
@@ -88,5 +88,5 @@ def test_slow_depends_on_the_reference_and_on_distance() -> None:
 
 def test_no_lead_no_verdict() -> None:
     mon = LeaderMonitor(CONTROLLER)
-    res = mon.update(observation())
+    res = mon.assess(observation())
     assert res.lead_id is None and not res.erratic and not res.slow

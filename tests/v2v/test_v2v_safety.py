@@ -9,9 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.control.modes.base import Recommendation
 from ecodrive.control.safety import SafetyLayer, SafetyParams, max_safe_speed_mps, safe_gap_m
-from ecodrive.control.types import LeadVehicle, Observation
+from ecodrive.control.types import Decision, LeadVehicle, Observation
 from ecodrive.vehicle import dynamics
 
 from .harness import CONTROLLER, DT_S, VEHICLE, Controlled, Scripted, observation, simulate
@@ -25,8 +24,8 @@ class Reckless:
     def reset(self) -> None:
         pass
 
-    def update(self, obs: Observation) -> Recommendation:
-        return Recommendation(speed_mps=obs.speed_mps + 0.15, accel_mps2=1.5)
+    def decide(self, obs: Observation, ctx: object = None) -> Decision:
+        return Decision(speed_mps=obs.speed_mps + 0.15, accel_mps2=1.5)
 
     def desired_gap_m(self, speed_mps: float) -> float:
         return 30.0

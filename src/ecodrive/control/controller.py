@@ -113,7 +113,9 @@ class HighLevelController:
         )
         zone = s.eco_approach.stopped_zone_m
         fallback = FallbackApproach(params, cfg.signal_trust, zone)
-        self.v2i = V2iRoom(params, reference, self.modes, self.cruise, crossing, fallback, zone)
+        self.v2i = V2iRoom(
+            params, reference, self.modes, self.cruise, crossing, fallback, zone, s.eco_stop.stopped_zone_m
+        )
         self.crossing = crossing
         self.following = CarFollowingRoom(
             reference,

@@ -20,6 +20,7 @@ import enum
 
 from ecodrive.control.cruise import CruiseRoom
 from ecodrive.control.mandatory import JunctionCrossing
+from ecodrive.control.modes.eco_stop import CREEP_MAX_SPEED_MPS, creep_accel_mps2
 from ecodrive.control.proposal import Proposal
 from ecodrive.control.signal_trust import SignalStatus
 from ecodrive.control.stopping import stopped_at_line
@@ -75,6 +76,7 @@ class V2iRoom:
         crossing: JunctionCrossing,
         fallback: FallbackApproach,
         stopped_zone_m: float,
+        stop_sign_zone_m: float,
     ) -> None:
         self.params = params
         self.reference = reference
@@ -87,6 +89,8 @@ class V2iRoom:
         self.fallback = fallback
         self.stopped_zone_m = stopped_zone_m
         """The ego stands at a signal's line when stopped this close to it (Eco-Approach's zone) [m]."""
+        self.stop_sign_zone_m = stop_sign_zone_m
+        """... and at a STOP line (Eco-Stop's zone); slow short of it, the ego creeps up [m]."""
         self.history: list[tuple[RoadPhase, RoadPhase]] = []
         """Every change of phase since the reset, in order."""
         self.reset()
@@ -171,6 +175,11 @@ class V2iRoom:
                 return Proposal(hold, "eco-stop", "STOP sign: waiting for the junction", 0.0, False)
             if rec.applies:
                 self.go(RoadPhase.ECO_STOP)
+                if obs.speed_mps < CREEP_MAX_SPEED_MPS and sign.distance_m > self.stop_sign_zone_m:
+                    # slow short of the line (behind a queue that has since moved on): creep up to it
+                    a = creep_accel_mps2(obs.speed_mps, sign.distance_m, self.params)
+                    why = f"creeping up to STOP sign {sign.id}"
+                    return Proposal(a, "eco-stop", why, obs.speed_mps, cross)
                 return Proposal(rec.accel_mps2, "eco-stop", rec.reason, rec.speed_mps, cross)
         # -- a signal in SPaT range
         if msg is not None and msg.distance_m > 0.0:

@@ -13,6 +13,7 @@ from typing import Literal, Protocol
 
 from ecodrive.cases import GlosaOptions
 from ecodrive.control.types import SignalProgram, SignalState
+from ecodrive.defaults import SENSOR_RANGE_M
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario
 from ecodrive.vehicle.params import VehicleParams
@@ -38,7 +39,7 @@ class RunSpec:
     """For a SUMO-driven ego: equip it with SUMO's GLOSA device."""
     step_length_s: float = 0.1
     """Simulation step [s]."""
-    sensor_range_m: float = 150.0
+    sensor_range_m: float = SENSOR_RANGE_M
     """Range of the ego's perception of the vehicles around it [m]."""
     read_neighbours: bool = True
     """Whether the backend reports the vehicles in the adjacent lanes (``EgoView.left_leader`` and the

@@ -26,6 +26,7 @@ from ecodrive.atomic import write_json
 from ecodrive.cases import Case, GlosaOptions
 from ecodrive.control.controller import ControllerConfig, HighLevelController, ModeLogEntry
 from ecodrive.control.mandatory import MandatoryStop
+from ecodrive.control.modes.registry import ModeSettings
 from ecodrive.control.types import (
     ControllerParams,
     Neighbour,
@@ -34,6 +35,7 @@ from ecodrive.control.types import (
     SignalAhead,
     StopSignAhead,
 )
+from ecodrive.defaults import STOPPED_SPEED_MPS
 from ecodrive.errors import SimulationError, UsageError
 from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
@@ -222,6 +224,7 @@ def build_controller(
     vehicle: VehicleParams,
     params: ControllerParams,
     s_start_m: float = 0.0,
+    mode_settings: ModeSettings | None = None,
 ) -> HighLevelController:
     """The high-level controller a case asks for, with its Eco-Cruise profile.
 
@@ -246,7 +249,10 @@ def build_controller(
         lane_change=case.lane_change,
     )
     fuel = get_fuel_model(scenario.controller.fuel_model, vehicle)
-    return HighLevelController(profile, params, vehicle, fuel, config=config, stops=tuple(stops))
+    settings = (mode_settings or ModeSettings()).with_time_weight(params.time_weight_g_per_s)
+    return HighLevelController(
+        profile, params, vehicle, fuel, config=config, stops=tuple(stops), settings=settings
+    )
 
 
 def _row(
@@ -331,12 +337,14 @@ def run_case(
     spat_faults: SpatFaults | None = None,
     glosa: GlosaOptions | None = None,
     camera_range_m: float = CAMERA_RANGE_M,
+    mode_settings: ModeSettings | None = None,
 ) -> RunResult:
     """Run one case on one scenario and return its trace and summary.
 
     ``glosa`` overrides the GLOSA options of a case that uses SUMO's GLOSA device; ``v2v_channel`` and
     ``spat_faults`` set the V2X channel's latency, loss and SPaT faults (default: 100 ms latency, no loss);
-    ``camera_range_m`` the range of the camera that reads the next light. Raises ``SimulationError`` when the
+    ``camera_range_m`` the range of the camera that reads the next light; ``mode_settings`` the parameters of the
+    controller's modes (the scenario's time weight applies to every mode that prices time). Raises ``SimulationError`` when the
     backend fails (whatever it raises) or the run cannot complete.
     """
     if glosa is not None and case.glosa is None:
@@ -407,12 +415,20 @@ def run_case(
                 t_enter = view.t_s
                 if case.driver == "ecodrive":
                     # the Eco-Cruise profile starts where the ego enters (its rear on the route's start)
-                    controller = build_controller(case, scenario, route, vehicle, params, s_start_m=view.s_m)
+                    controller = build_controller(
+                        case,
+                        scenario,
+                        route,
+                        vehicle,
+                        params,
+                        s_start_m=view.s_m,
+                        mode_settings=mode_settings,
+                    )
             if view.t_s - t_enter > MAX_TRIP_S:
                 raise SimulationError(
                     f"the ego did not finish the route within {MAX_TRIP_S:g} s (stuck at s = {view.s_m:.1f} m)"
                 )
-            if view.s_m >= end_m and view.speed_mps < 0.1:
+            if view.s_m >= end_m and view.speed_mps < STOPPED_SPEED_MPS:
                 break
             grade = route.grade_at(view.s_m)
             obs = None

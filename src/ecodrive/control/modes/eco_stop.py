@@ -57,7 +57,8 @@ CREEP_STOP_LAW_M = 3.0
 
 
 def creep_accel_mps2(speed_mps: float, distance_to_line_m: float, params: ControllerParams) -> float:
-    """Acceleration that creeps up to a stop line at walking pace and stops on it [m/s^2]."""
+    """Acceleration that creeps up to a stop line at walking pace and stops on it [m/s^2]: the V2I room's
+    answer when the ego is slow short of the STOP line (behind a queue that has since moved on)."""
     room = max(distance_to_line_m - STOP_TARGET_BEFORE_LINE_M, 0.0)
     v_target = min(CREEP_MAX_SPEED_MPS, (2.0 * CREEP_DECEL_MPS2 * room) ** 0.5)
     a = (v_target - speed_mps) / CREEP_SETTLE_S
@@ -291,14 +292,10 @@ class EcoStop:
                     reason=f"waited {waited:.1f} s: ready to depart",
                 )
             a = standstill_accel_mps2(obs.speed_mps, dt, self.params.comfort_decel_mps2)
-            return self._creep_or(
-                obs,
-                d,
-                Decision(
-                    accel_mps2=a,
-                    speed_mps=0.0,
-                    reason=f"stopped at STOP sign {sign.id}, waited {waited:.1f} s",
-                ),
+            return Decision(
+                accel_mps2=a,
+                speed_mps=0.0,
+                reason=f"stopped at STOP sign {sign.id}, waited {waited:.1f} s",
             )
         if self._tracker is None and d > self.activation_distance_m(obs.speed_mps, obs.accel_mps2):
             return Decision(
@@ -343,15 +340,4 @@ class EcoStop:
         a = line_guard_accel_mps2(
             obs.speed_mps, a, d, dt, self.sp.line_guard_m, self.params.max_brake_decel_mps2
         )
-        return self._creep_or(obs, d, Decision(accel_mps2=a, speed_mps=v, reason=reason))
-
-    def _creep_or(self, obs: Observation, distance_m: float, decision: Decision) -> Decision:
-        """``decision``, or a creep up to the line when the ego has stopped short of it (behind a queue that
-        has since moved on)."""
-        if obs.speed_mps < CREEP_MAX_SPEED_MPS and distance_m > self.sp.stopped_zone_m:
-            a = creep_accel_mps2(obs.speed_mps, distance_m, self.params)
-            sign_id = obs.next_stop_sign.id if obs.next_stop_sign is not None else ""
-            return Decision(
-                accel_mps2=a, speed_mps=obs.speed_mps, reason=f"creeping up to STOP sign {sign_id}"
-            )
-        return decision
+        return Decision(accel_mps2=a, speed_mps=v, reason=reason)

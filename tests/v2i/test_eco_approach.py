@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from ecodrive.control.modes.eco_approach import EcoApproach, EcoApproachParams, plan_glide, plan_stop
-from ecodrive.control.modes.pass_at_green import green_windows
 from ecodrive.control.modes.profiles import stop_distance_m
+from ecodrive.control.modes.v2i_common import green_windows
 from ecodrive.control.types import ControllerParams
 from ecodrive.route import Signal
 from ecodrive.vehicle.params import VehicleParams

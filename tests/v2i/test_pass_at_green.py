@@ -10,16 +10,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ecodrive.control.modes.pass_at_green import (
-    PassAtGreen,
+from ecodrive.control.modes.pass_at_green import PassAtGreen
+from ecodrive.control.modes.pass_planning import (
     PassAtGreenParams,
     PassCandidate,
     choose_pass,
-    green_windows,
     pass_candidates,
     plan_pass,
 )
 from ecodrive.control.modes.transition import TransitionState
+from ecodrive.control.modes.v2i_common import green_windows
 from ecodrive.control.types import ControllerParams
 from ecodrive.route import Route, Signal
 from ecodrive.scenario import scenario_from_dict

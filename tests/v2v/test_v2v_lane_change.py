@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from ecodrive.control.modes.lane_change import (
+from ecodrive.control.modes.gap_acceptance import (
     GapAcceptanceParams,
-    LaneChangeMode,
-    LaneChangeParams,
     assess_gap,
     decide_lane_change,
     rss_safe_distance_m,
 )
+from ecodrive.control.modes.lane_change import LaneChangeMode, LaneChangeParams
 from ecodrive.control.types import LeadVehicle, Neighbour
 
 from .harness import CONTROLLER, VEHICLE, observation

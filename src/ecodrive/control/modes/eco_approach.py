@@ -23,7 +23,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ecodrive.control.modes.pass_at_green import (
+from ecodrive.control.modes.profiles import JerkProfile, settle_speed_mps, stop_at
+from ecodrive.control.modes.tracking import PlanTracker, TrackingParams
+from ecodrive.control.modes.v2i_common import (
     SpeedLimitMap,
     Window,
     accel_limit_mps2,
@@ -31,13 +33,6 @@ from ecodrive.control.modes.pass_at_green import (
     cruise_profile,
     green_windows,
     lowest_limit_mps,
-)
-from ecodrive.control.modes.profiles import (
-    JerkProfile,
-    PlanTracker,
-    TrackingParams,
-    settle_speed_mps,
-    stop_at,
 )
 from ecodrive.control.stopping import stopped_at_line
 from ecodrive.control.types import (

@@ -12,14 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ecodrive.control.modes.pass_at_green import accel_limit_mps2
-from ecodrive.control.modes.profiles import (
-    JerkProfile,
-    PlanTracker,
-    TrackingParams,
-    profile_cost_g,
-    speed_change,
-)
+from ecodrive.control.modes.profiles import JerkProfile, speed_change
+from ecodrive.control.modes.tracking import PlanTracker, TrackingParams, profile_cost_g
+from ecodrive.control.modes.v2i_common import accel_limit_mps2
 from ecodrive.control.types import (
     NO_CONTEXT,
     ControllerParams,

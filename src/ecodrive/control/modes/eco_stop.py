@@ -28,16 +28,9 @@ from ecodrive.control.modes.eco_approach import (
     standstill_accel_mps2,
     stop_target_m,
 )
-from ecodrive.control.modes.pass_at_green import SpeedLimitMap, accel_limit_mps2, lowest_limit_mps
-from ecodrive.control.modes.profiles import (
-    JerkProfile,
-    PlanTracker,
-    TrackingParams,
-    cruise_then_stop,
-    profile_cost_g,
-    settle_speed_mps,
-    stop_distance_m,
-)
+from ecodrive.control.modes.profiles import JerkProfile, cruise_then_stop, settle_speed_mps, stop_distance_m
+from ecodrive.control.modes.tracking import PlanTracker, TrackingParams, profile_cost_g
+from ecodrive.control.modes.v2i_common import SpeedLimitMap, accel_limit_mps2, lowest_limit_mps
 from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M, stop_accel_mps2
 from ecodrive.control.types import NO_CONTEXT, ControllerParams, Decision, ModeContext, Observation
 from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S

@@ -22,7 +22,8 @@ from ecodrive.control.modes.eco_departure import EcoDeparture, EcoDepartureParam
 from ecodrive.control.modes.eco_stop import EcoStop, EcoStopParams
 from ecodrive.control.modes.lane_change import LaneChangeMode, LaneChangeParams
 from ecodrive.control.modes.leader_monitor import LeaderMonitor, LeaderMonitorParams
-from ecodrive.control.modes.pass_at_green import PassAtGreen, PassAtGreenParams
+from ecodrive.control.modes.pass_at_green import PassAtGreen
+from ecodrive.control.modes.pass_planning import PassAtGreenParams
 from ecodrive.control.modes.transition import TransitionMode, TransitionParams
 from ecodrive.control.types import ControllerParams, Mode, SpeedReference
 from ecodrive.vehicle.fuel import FuelModel

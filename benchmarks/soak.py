@@ -1,5 +1,8 @@
 """Soak: the cases with traffic over arterial demand, erratic-driver share and seeds, each run in its own process.
 
+The runs are the experiment engine's tasks (``ecodrive.experiments.faults.plan_soak_runs``); each finished run is
+appended to ``OUT/soak.csv`` at once, and a level outside the scenario schema's bounds is refused before any run.
+
 Every run must finish with 0 collisions, 0 red-light and 0 STOP-sign violations; comfort is reported (share of
 time with |a| > 2 m/s^2, 95th-percentile and largest jerk). The full soak (the default) is 4 cases (acc, cacc,
 eco-cacc, eco-cacc-lc) x 4 demands (300, 600, 900, 1,200 veh/h) x 3 erratic shares (0, 0.25, 0.5) x 5 seeds =
@@ -18,22 +21,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from ecodrive.errors import EcodriveError
+from ecodrive.errors import OneLineParser, UsageError, run_command
+from ecodrive.experiments.fault_tables import all_clean, totals
 from ecodrive.experiments.faults import (
     SOAK_CASES,
     SOAK_DEMANDS_VEH_PER_HOUR,
     SOAK_ERRATIC_SHARES,
-    all_clean,
     plan_soak_runs,
-    progress_printer,
-    run_tasks,
-    summary_line,
-    totals,
-    write_results,
+    run_batch,
 )
 from ecodrive.scenario import load_scenario
 
@@ -45,9 +43,33 @@ def _floats(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
 
 
+def soak_command(args: argparse.Namespace) -> int:
+    """Run the soak through the experiment engine and write its CSV and tables; 1 if a run failed or was unsafe."""
+    if args.seeds < 1 or args.workers < 1:
+        raise UsageError(f"--seeds and --workers must be >= 1, got {args.seeds} and {args.workers}")
+    sc = load_scenario(args.scenario)
+    tasks = plan_soak_runs(
+        sc, args.cases.split(","), args.demands, args.erratic, range(1, args.seeds + 1), args.condition
+    )
+    rows, _, _ = run_batch(
+        tasks,
+        args.out,
+        "soak",
+        (
+            ("By demand and erratic share", ("demand_veh_per_hour", "erratic_share")),
+            ("By case", ("case",)),
+        ),
+        title=f"Soak on {sc.name} ({{runs}} runs, {{wall_s:.0f}} s on {{where}})",
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    return 0 if all_clean(totals(rows)) else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the soak and write its CSV and tables."""
-    ap = argparse.ArgumentParser(prog="benchmarks/soak.py", description=__doc__.split("\n")[0])
+    """Run the soak and write its CSV and tables (argument errors on one line, exit code 2)."""
+    ap = OneLineParser(prog="benchmarks/soak.py", description=__doc__.split("\n")[0])
     ap.add_argument("scenario", nargs="?", default="arlington", help="built-in scenario name or TOML path")
     ap.add_argument("--out", type=Path, required=True, help="output folder")
     ap.add_argument("--cases", default=",".join(SOAK_CASES), help="comma-separated cases")
@@ -56,31 +78,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=5, help="number of seeds, 1..N (default 5)")
     ap.add_argument("--condition", default="nominal", help="fault condition (default nominal)")
     ap.add_argument("--workers", type=int, default=2, help="parallel runs (default 2)")
-    args = ap.parse_args(argv)
-    try:
-        sc = load_scenario(args.scenario)
-        tasks = plan_soak_runs(
-            sc, args.cases.split(","), args.demands, args.erratic, range(1, args.seeds + 1), args.condition
-        )
-        t0 = time.perf_counter()
-        rows = run_tasks(tasks, args.workers, progress_printer(len(tasks)))
-        wall_s = time.perf_counter() - t0
-        csv_path, md_path = write_results(
-            rows,
-            args.out,
-            "soak",
-            (
-                ("By demand and erratic share", ("demand_veh_per_hour", "erratic_share")),
-                ("By case", ("case",)),
-            ),
-            title=f"Soak on {sc.name} ({len(rows)} runs, {wall_s:.0f} s on {args.workers} workers)",
-        )
-    except EcodriveError as exc:
-        print(f"soak: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    t = totals(rows)
-    print(summary_line(t, wall_s, csv_path, md_path))
-    return 0 if all_clean(t) else 1
+    ap.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    ap.set_defaults(func=soak_command)
+    return run_command(ap.parse_args(argv), "soak")
 
 
 if __name__ == "__main__":

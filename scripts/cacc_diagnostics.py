@@ -20,6 +20,7 @@ import multiprocessing as mp
 import statistics
 from concurrent.futures import ProcessPoolExecutor
 
+from ecodrive.defaults import DEFAULT_SEED
 from ecodrive.report.stats import mean_ci
 
 CONDITIONS = ("paper", "ff-filter", "no-dawdling")
@@ -57,7 +58,7 @@ def one_run(job: tuple[str, str, int]) -> tuple[str, str, int, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=6, help="number of traffic seeds")
-    parser.add_argument("--seed0", type=int, default=42, help="first seed")
+    parser.add_argument("--seed0", type=int, default=DEFAULT_SEED, help="first seed")
     parser.add_argument("--workers", type=int, default=2, help="processes")
     opts = parser.parse_args()
     seeds = range(opts.seed0, opts.seed0 + opts.seeds)

@@ -118,6 +118,9 @@ CASES: dict[str, Case] = {
 }
 """Every case by name."""
 
+DEFAULT_REFERENCE = "acc"
+"""The reference case of the fuel reductions: the paper's case 3 (Table 1 reports reductions with respect to it)."""
+
 PAPER_CASES: tuple[str, ...] = ("eco-cruise", "v2i", "acc", "cacc", "eco-cacc")
 """The paper's five cases, in Table 1's order."""
 

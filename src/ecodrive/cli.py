@@ -9,18 +9,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any
 
-from ecodrive.errors import EcodriveError, UsageError
+from ecodrive.cases import DEFAULT_REFERENCE, GlosaOptions, get_case
+from ecodrive.errors import OneLineParser, UsageError, run_command
 
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit code 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+_GLOSA = GlosaOptions()
+"""The GLOSA device's defaults, for the help texts."""
 
 
 def _positive_float(text: str) -> float:
@@ -150,7 +147,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ecodrive.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    reproduce(sc, args.out, seed=args.seed, workers=args.workers, no_traffic_backend=args.no_traffic_backend)
+    reproduce(
+        sc,
+        args.out,
+        seed=args.seed,
+        workers=args.workers,
+        no_traffic_backend=args.no_traffic_backend,
+        scheduler=args.scheduler,
+    )
     print(f"wrote {args.out}/table1.csv, table1.md, summary.json, the figures and report.html")
     return 0
 
@@ -176,17 +180,143 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_sweep(parser: argparse.ArgumentParser) -> None:
-    from ecodrive.experiments.sweep import add_sweep_arguments, sweep_command
+def _arg_type(fn: Callable[[str], Any]) -> Callable[[str], Any]:
+    """An argparse type from a function that raises ``UsageError`` or ``ValueError``."""
 
-    add_sweep_arguments(parser)
+    def parse(text: str) -> Any:
+        try:
+            return fn(text)
+        except (UsageError, ValueError) as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parse.__name__ = getattr(fn, "__name__", "value")
+    return parse
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise ValueError(f"{text!r} must be a positive integer")
+    return value
+
+
+def _case_list(text: str) -> tuple[str, ...]:
+    names = [part.strip() for part in text.split(",") if part.strip()]
+    if not names:
+        raise UsageError("expected a comma-separated list of case names or numbers")
+    return tuple(dict.fromkeys(get_case(n).name for n in names))
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``ecodrive sweep`` to ``parser`` (and set ``func`` to :func:`sweep_command`)."""
+    from ecodrive.experiments import tasks as t
+    from ecodrive.experiments.engine import default_workers
+
+    def levels(flag: str, bounds: tuple[float, float]) -> Callable[[str], Any]:
+        return _arg_type(lambda text: t.parse_range(text, flag, bounds))
+
+    add = parser.add_argument
+    add("scenario", help="built-in scenario name (e.g. arlington) or path to a TOML file")
+    add(
+        "--cases",
+        type=_arg_type(_case_list),
+        required=True,
+        help="case names or numbers, e.g. acc,cacc or 3,4",
+    )
+    add(
+        "--seeds",
+        type=_arg_type(_positive_int),
+        required=True,
+        help="number of traffic seeds per case and level",
+    )
+    add(
+        "--out",
+        type=Path,
+        required=True,
+        help="output folder (runs.csv, stats.csv, distributions.png); resumed",
+    )
+    add(
+        "--workers",
+        type=_workers,
+        default=None,
+        help=f"local worker processes (default: the number of cores, {default_workers()} here)",
+    )
+    add("--scheduler", default=None, metavar="ADDRESS", help="run on the Dask cluster at ADDRESS")
+    add(
+        "--demand",
+        type=levels("--demand", t.DEMAND_BOUNDS_VEH_PER_HOUR),
+        metavar="LO:HI:STEP",
+        help="arterial demand levels [veh/h]; cross traffic scales in proportion (see --keep-cross-traffic)",
+    )
+    add(
+        "--offset-shift",
+        type=levels("--offset-shift", t.SHIFT_BOUNDS_S),
+        metavar="LO:HI:STEP",
+        help="shifts added to every signal offset [s] (modulo each cycle); negative: --offset-shift=-30:30:10",
+    )
+    add("--erratic", type=levels("--erratic", t.ERRATIC_BOUNDS), metavar="LO:HI:STEP", help="erratic shares")
+    add("--backend", choices=["sumo", "kinematic"], default="sumo", help="simulation backend")
+    add("--seed0", type=_seed, default=None, help="first seed (default: the scenario's traffic seed)")
+    add(
+        "--keep-cross-traffic", action="store_true", help="with --demand, keep the cross-street flow as it is"
+    )
+    add(
+        "--reference",
+        type=_arg_type(lambda text: get_case(text).name),
+        default=DEFAULT_REFERENCE,
+        help=f"reference case of the paired fuel reductions (default {DEFAULT_REFERENCE}, the paper's case 3)",
+    )
+    add("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(func=sweep_command)
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """``ecodrive sweep``: run the sweep, print a summary line; 1 if any run failed, else 0.
+
+    Raises ``UsageError``/``ScenarioError`` for bad input (exit code 2).
+    """
+    from ecodrive.experiments.engine import report_failures
+    from ecodrive.experiments.sweep import SweepSpec, run_sweep, sweep_seeds
+    from ecodrive.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    spec = SweepSpec(
+        scenario=scenario,
+        cases=tuple(args.cases),
+        seeds=sweep_seeds(scenario, args.seeds, args.seed0),
+        backend=args.backend,
+        demand_veh_per_hour=args.demand,
+        erratic_share=args.erratic,
+        offset_shift_s=args.offset_shift,
+        scale_cross_traffic=not args.keep_cross_traffic,
+    )
+    r = run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        reference=args.reference,
+        progress=not args.no_progress,
+    )
+    if r.dropped_lines:
+        print(
+            f"ecodrive sweep: dropped {r.dropped_lines} partial line(s) of {r.runs_csv} (an interrupted sweep); "
+            "their runs were redone",
+            file=sys.stderr,
+        )
+    report_failures("ecodrive sweep", r.failures, str(r.runs_csv))
+    print(
+        f"sweep {spec.scenario.name} ({spec.backend}): {r.n_planned} runs, {r.n_skipped} already done, "
+        f"{r.n_ok} ok, {r.n_failed} failed in {r.wall_time_s:.1f} s on {r.where}; "
+        f"wrote {r.runs_csv}, {r.stats_csv} and {r.figure_png}"
+    )
+    return 1 if r.n_failed else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ecodrive`` command."""
-    p = _Parser(prog="ecodrive", description="Eco-driving for connected and automated vehicles.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = OneLineParser(prog="ecodrive", description="Eco-driving for connected and automated vehicles.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     e = sub.add_parser("eco-cruise", help="compute the Eco-Cruise DP speed profile of a scenario")
     e.add_argument("scenario", help="built-in scenario name (e.g. arlington) or path to a TOML file")
@@ -205,13 +335,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-traffic", action="store_true", help="run the case without the scenario's traffic")
     s.add_argument("--gui", action="store_true", help="watch the run in sumo-gui (SUMO backend)")
     s.add_argument(
-        "--glosa-range", type=_positive_float, default=None, help="sumo-glosa: GLOSA range [m] (default 300)"
+        "--glosa-range",
+        type=_positive_float,
+        default=None,
+        help=f"sumo-glosa: GLOSA range [m] (default {_GLOSA.range_m:g})",
     )
     s.add_argument(
         "--glosa-min-speed",
         type=_positive_float,
         default=None,
-        help="sumo-glosa: lowest speed GLOSA slows to [m/s] (default 5)",
+        help=f"sumo-glosa: lowest speed GLOSA slows to [m/s] (default {_GLOSA.min_speed_mps:g})",
     )
     s.set_defaults(func=_cmd_simulate)
 
@@ -223,6 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=_seed, default=None, help="traffic seed (default: the scenario's)")
     r.add_argument("--workers", type=_workers, default=2, help="parallel runs (default 2)")
     r.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="run on this Dask cluster's scheduler"
+    )
+    r.add_argument(
         "--no-traffic-backend",
         choices=["sumo", "kinematic"],
         default="sumo",
@@ -231,7 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_cmd_reproduce)
 
     w = sub.add_parser("sweep", help="Monte Carlo sweep over traffic seeds (process pool or a Dask cluster)")
-    _add_sweep(w)
+    add_sweep_arguments(w)
 
     c = sub.add_parser("cases", help="list the cases")
     c.set_defaults(func=_cmd_cases)
@@ -242,16 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ecodrive`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except EcodriveError as exc:
-        print(f"ecodrive: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt:
-        print("ecodrive: interrupted", file=sys.stderr)
-        return 130
+    return run_command(build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

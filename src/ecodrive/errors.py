@@ -1,6 +1,12 @@
-"""One exception type per kind of failure; the CLI maps them to exit codes (2 bad input, 1 failed run)."""
+"""One exception type per kind of failure, and how a command maps them to exit codes (2 bad input, 1 failed run,
+130 interrupted), with every error on one line: :class:`OneLineParser` and :func:`run_command` are shared by the
+``ecodrive`` command and the experiments' own entry points (the fault matrix, the soak)."""
 
 from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
 
 
 class EcodriveError(Exception):
@@ -43,3 +49,23 @@ class SimulationError(EcodriveError):
     """A simulation could not be built, started or completed (SUMO missing, netconvert failed, crash...)."""
 
     exit_code = 1
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def run_command(args: argparse.Namespace, prog: str = "ecodrive") -> int:
+    """Call ``args.func(args)`` and return its exit code; an :class:`EcodriveError` is printed on one line
+    (``PROG: error: ...``) and gives its ``exit_code``, an interruption 130."""
+    try:
+        return int(args.func(args))
+    except EcodriveError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130

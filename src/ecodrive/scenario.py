@@ -18,6 +18,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ecodrive.defaults import DEFAULT_SEED
 from ecodrive.errors import ScenarioError
 from ecodrive.units import KMH_TO_MPS, MPH_TO_MPS
 
@@ -107,7 +108,9 @@ class TrafficSpec(_Model):
     )
     v2v_share: float = Field(default=1.0, ge=0, le=1, description="Share of traffic equipped with V2V.")
     erratic_share: float = Field(default=0.0, ge=0, le=1, description="Share of erratic drivers.")
-    seed: int = Field(default=42, ge=0, le=2**31 - 1, description="Random seed of the demand and of SUMO.")
+    seed: int = Field(
+        default=DEFAULT_SEED, ge=0, le=2**31 - 1, description="Random seed of the demand and of SUMO."
+    )
 
 
 class EgoSpec(_Model):
@@ -163,6 +166,10 @@ class Scenario(_Model):
         """A stable hash of the scenario's content (for caches); independent of the process."""
         blob = json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
+
+    def default_seed(self) -> int:
+        """The seed of a run that is given none: the traffic's, or :data:`~ecodrive.defaults.DEFAULT_SEED`."""
+        return self.traffic.seed if self.traffic is not None else DEFAULT_SEED
 
     def with_traffic(self, traffic: TrafficSpec | None) -> Scenario:
         """A copy with another traffic table (``None`` removes the traffic)."""

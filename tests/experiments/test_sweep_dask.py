@@ -11,9 +11,11 @@ import pytest
 from dask.distributed import LocalCluster
 
 from ecodrive.cases import get_case
+from ecodrive.cli import add_sweep_arguments
 from ecodrive.errors import SimulationError
 from ecodrive.experiments.executors import run_dask
-from ecodrive.experiments.sweep import RUNS_CSV, add_sweep_arguments, vary_scenario
+from ecodrive.experiments.sweep import RUNS_CSV
+from ecodrive.experiments.tasks import vary_scenario
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.runner import run_case
 

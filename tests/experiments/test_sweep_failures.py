@@ -11,15 +11,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from ecodrive.experiments.sweep import (
-    RUNS_CSV,
-    RunOutcome,
-    RunTask,
-    SweepSpec,
-    add_sweep_arguments,
-    run_sweep,
-    run_task,
-)
+from ecodrive.cli import add_sweep_arguments
+from ecodrive.experiments.engine import RunOutcome, run_task
+from ecodrive.experiments.sweep import RUNS_CSV, SweepSpec, run_sweep
+from ecodrive.experiments.tasks import RunTask
 from ecodrive.report.stats import compute_stats
 from ecodrive.scenario import load_scenario
 
@@ -47,9 +42,9 @@ max_tractive_force_n = 1000.0
 
 def flaky_runner(task: RunTask) -> RunOutcome:
     """Seed 0: the run raises inside run_case (no such backend); seed 1: the worker process dies; else real."""
-    if task.key.seed == 0:
+    if task.seed == 0:
         return run_task(replace(task, backend="no-such-backend"))  # type: ignore[arg-type]
-    if task.key.seed == 1:
+    if task.seed == 1:
         os._exit(7)
     return run_task(task)
 

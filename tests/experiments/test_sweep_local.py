@@ -10,14 +10,10 @@ import pandas as pd
 import pytest
 
 from ecodrive.cases import get_case
+from ecodrive.cli import add_sweep_arguments
 from ecodrive.errors import UsageError
-from ecodrive.experiments.sweep import (
-    RUNS_CSV,
-    SweepSpec,
-    add_sweep_arguments,
-    run_sweep,
-    vary_scenario,
-)
+from ecodrive.experiments.sweep import RUNS_CSV, SweepSpec, run_sweep
+from ecodrive.experiments.tasks import vary_scenario
 from ecodrive.report.stats import KEY_COLUMNS
 from ecodrive.scenario import load_scenario
 from ecodrive.sim.runner import run_case

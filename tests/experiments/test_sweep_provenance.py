@@ -4,6 +4,7 @@ worker running other code refuses its runs instead of adding incomparable result
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -11,7 +12,8 @@ import pytest
 
 from ecodrive.errors import UsageError
 from ecodrive.experiments import sweep as sweep_mod
-from ecodrive.experiments.sweep import RUNS_CSV, SWEEP_JSON, SweepSpec, plan_runs, run_sweep, run_task
+from ecodrive.experiments.engine import run_task
+from ecodrive.experiments.sweep import RUNS_CSV, SWEEP_JSON, SweepSpec, plan_runs, run_sweep
 from ecodrive.provenance import code_fingerprint, fingerprint_tree
 from ecodrive.scenario import load_scenario
 
@@ -58,10 +60,10 @@ def test_a_folder_of_other_code_is_not_resumed(tmp_path: Path, monkeypatch: pyte
 def test_a_worker_with_other_code_refuses_the_run() -> None:
     (task,) = plan_runs(_spec())
     assert task.code_fingerprint == code_fingerprint()
-    other = type(task)(task.key, task.scenario, task.backend, "0123456789abcdef")
+    other = replace(task, code_fingerprint="0123456789abcdef")
     outcome = run_task(other)
     assert outcome.status == "failed"
-    assert "not the sweep's (0123456789abcdef)" in outcome.error
+    assert "not the experiment's (0123456789abcdef)" in outcome.error
     assert outcome.metrics == {}
     assert run_task(task).status == "ok"
 

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.sumo
 
 DRIVER = """
 import argparse, sys
-from ecodrive.experiments.sweep import add_sweep_arguments
+from ecodrive.cli import add_sweep_arguments
 parser = argparse.ArgumentParser()
 add_sweep_arguments(parser)
 args = parser.parse_args(sys.argv[1:])

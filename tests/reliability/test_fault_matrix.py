@@ -20,7 +20,7 @@ def test_the_matrix_covers_the_required_ranges() -> None:
     assert any(f.wrong_state_probability > 0 for f in spat) and any(f.time_shift_s > 0 for f in spat)
     planned = plan_fault_runs(ARLINGTON, seeds=(1,))
     # a V2V fault is not run for a case that uses no V2V (it would repeat the nominal run)
-    assert not any(t.case in ("acc", "v2i") and t.condition.name.startswith("v2v-") for t in planned)
+    assert not any(t.case in ("acc", "v2i") and t.tag.startswith("v2v-") for t in planned)
     assert {t.backend for t in planned if t.case == "v2i"} == {"kinematic"}
 
 
@@ -31,7 +31,7 @@ def test_the_soak_spans_demand_erratic_share_and_seeds() -> None:
     assert min(t.demand_veh_per_hour or 0 for t in tasks) == 300.0
     assert max(t.demand_veh_per_hour or 0 for t in tasks) == 1200.0
     assert {t.erratic_share for t in tasks} == {0.0, 0.25, 0.5}
-    sc = tasks[-1].run_scenario()
+    sc = tasks[-1].scenario
     assert sc.traffic is not None and sc.traffic.arterial_veh_per_hour == 1200.0
     assert sc.traffic.erratic_share == 0.5 and sc.route == ARLINGTON.route
 

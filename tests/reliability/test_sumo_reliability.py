@@ -8,25 +8,20 @@ from typing import Any
 
 import pytest
 
-from ecodrive.experiments.faults import (
-    FaultRun,
-    get_condition,
-    plan_soak_runs,
-    run_tasks,
-    totals,
-    write_results,
-)
+from ecodrive.experiments.fault_tables import totals, write_results
+from ecodrive.experiments.faults import fault_task, get_condition, plan_soak_runs, run_tasks
+from ecodrive.experiments.tasks import RunTask
 from ecodrive.scenario import load_scenario
 
 pytestmark = pytest.mark.sumo
 
 ARLINGTON = load_scenario("arlington")
-SOAK_SHORT: list[FaultRun] = plan_soak_runs(
+SOAK_SHORT: list[RunTask] = plan_soak_runs(
     ARLINGTON, ("cacc", "eco-cacc-lc"), (300.0, 1200.0), (0.0, 0.5), seeds=(1,)
 )
 """The soak's corners: 300 and 1,200 veh/h, no and half erratic drivers, two cases each (8 runs)."""
-HARD_FAULTS: list[FaultRun] = [
-    FaultRun(case, get_condition(cond), 2, ARLINGTON, "sumo")
+HARD_FAULTS: list[RunTask] = [
+    fault_task(ARLINGTON, case, get_condition(cond), 2)
     for case, cond in (("eco-cacc-lc", "v2x-down"), ("acc", "spat-shift+10"))
 ]
 """No V2X at all; SPaT announcing greens 10 s early (1 s old V2V accelerations: tests/reliability/test_v2v_faults.py

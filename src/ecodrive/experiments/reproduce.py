@@ -3,16 +3,14 @@
 The five cases of the paper run as the paper ran them: cases 1 and 2 without traffic, cases 3-5 on identical
 traffic (one seed: the same vehicles enter at the same times in each). Extra rows: SUMO's own driver (``human``),
 SUMO's GLOSA device at ranges of 100, 300 and 500 m (the peers of case 2), SUMO's CACC car-following model (the
-peer of case 4) and Eco-CACC with Lane Change (Figure 7's full controller). Every run is a separate process
+peer of case 4) and Eco-CACC with Lane Change (Figure 7's full controller). Every row is one of the engine's
+tasks (:func:`study_tasks`) and runs in its own process through :func:`ecodrive.experiments.engine.execute`
 (libsumo holds one simulation per process).
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import sys
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,18 +18,20 @@ from typing import Any
 import pandas as pd
 
 from ecodrive.atomic import atomic_open, write_json, write_text
-from ecodrive.cases import GlosaOptions, get_case
-from ecodrive.errors import EcodriveError, SimulationError
+from ecodrive.cases import DEFAULT_REFERENCE, GlosaOptions, get_case
+from ecodrive.errors import SimulationError
+from ecodrive.experiments.engine import execute
+from ecodrive.experiments.tasks import RunTask, Variations, make_task
 from ecodrive.route import Route
 from ecodrive.scenario import Scenario
-from ecodrive.sim.runner import RunResult, run_case
+from ecodrive.sim.runner import RunResult
 
 PAPER_TABLE1_G: dict[int, float] = {1: 395.85, 2: 382.17, 3: 454.20, 4: 447.37, 5: 425.12}
 """The paper's Table 1: total fuel of the ego per case [g]."""
 PAPER_REDUCTION_PCT: dict[int, float] = {1: 12.85, 2: 15.86, 4: 1.51, 5: 6.41}
 """The paper's Table 1: % fuel reduction with respect to case 3."""
-REFERENCE_CASE_NUMBER = 3
-"""Table 1's reductions are with respect to the paper's case 3 (ACC)."""
+REFERENCE_CASE_NUMBER: int | None = get_case(DEFAULT_REFERENCE).number
+"""Table 1's reductions are with respect to the paper's case 3 (ACC, :data:`ecodrive.cases.DEFAULT_REFERENCE`)."""
 
 
 @dataclass(frozen=True)
@@ -61,11 +61,36 @@ STUDY_ROWS: tuple[StudyRow, ...] = (
 """Every row ``ecodrive reproduce`` runs, in Table 1's order then the extra rows."""
 
 
-def _run_row(scenario: Scenario, row: StudyRow, seed: int | None, backend: str) -> tuple[str, RunResult]:
-    case = get_case(row.case)
-    glosa = GlosaOptions(range_m=row.glosa_range_m) if row.glosa_range_m is not None else None
-    be = backend if not case.with_traffic and case.driver == "ecodrive" else "sumo"
-    return row.label, run_case(scenario, case, backend=be, seed=seed, glosa=glosa)
+def study_tasks(
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    rows: Sequence[StudyRow] = STUDY_ROWS,
+    no_traffic_backend: str = "sumo",
+) -> list[RunTask]:
+    """The engine's task of every row (tagged with the row's label; whole results kept for the figures).
+
+    The ecodrive cases without traffic (cases 1 and 2) run on ``no_traffic_backend``, every other row on SUMO;
+    ``seed`` defaults to the scenario's (:meth:`ecodrive.scenario.Scenario.default_seed`).
+    """
+    run_seed = seed if seed is not None else scenario.default_seed()
+    tasks = []
+    for row in rows:
+        case = get_case(row.case)
+        glosa = GlosaOptions(range_m=row.glosa_range_m) if row.glosa_range_m is not None else None
+        backend = no_traffic_backend if not case.with_traffic and case.driver == "ecodrive" else "sumo"
+        tasks.append(
+            make_task(
+                scenario,
+                row.case,
+                run_seed,
+                backend,
+                Variations(glosa=glosa),
+                tag=row.label,
+                keep_result=True,
+            )
+        )
+    return tasks
 
 
 def run_study(
@@ -75,33 +100,29 @@ def run_study(
     rows: Sequence[StudyRow] = STUDY_ROWS,
     workers: int = 2,
     no_traffic_backend: str = "sumo",
-    on_done: Callable[[str], None] | None = None,
+    scheduler: str | None = None,
+    progress: bool = False,
 ) -> dict[str, RunResult]:
-    """Run every row (each in its own process) and return the results by row label, in ``rows`` order.
+    """Run every row (:func:`study_tasks`, each in its own process) and return the results by row label, in
+    ``rows`` order.
 
     ``no_traffic_backend`` runs the ecodrive cases without traffic (cases 1 and 2) on ``"sumo"`` (default: with
-    the HBEFA4 cross-check) or ``"kinematic"``. Raises :class:`SimulationError` naming every row that failed.
+    the HBEFA4 cross-check) or ``"kinematic"``. Every row runs; then :class:`SimulationError` names every row
+    that failed.
     """
-    results: dict[str, RunResult] = {}
-    errors: dict[str, str] = {}
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=1) as pool:
-        futures = {pool.submit(_run_row, scenario, row, seed, no_traffic_backend): row for row in rows}
-        for fut in as_completed(futures):
-            row = futures[fut]
-            try:
-                label, result = fut.result()
-                results[label] = result
-            except EcodriveError as exc:
-                errors[row.label] = str(exc)
-            except Exception as exc:  # a worker that died or a bug: report it with the row, go on
-                errors[row.label] = f"{type(exc).__name__}: {exc}"
-            if on_done is not None:
-                on_done(row.label)
+    tasks = study_tasks(scenario, seed=seed, rows=rows, no_traffic_backend=no_traffic_backend)
+    ran = execute(
+        tasks,
+        workers=max(1, workers),
+        scheduler=scheduler,
+        description=f"study {scenario.name}",
+        progress=progress,
+    )
+    errors = {t.tag: o.error for t, o in zip(tasks, ran.outcomes, strict=True) if not o.ok}
     if errors:
         detail = "; ".join(f"{k}: {v}" for k, v in errors.items())
         raise SimulationError(f"{len(errors)} of {len(rows)} study runs failed: {detail}")
-    return {row.label: results[row.label] for row in rows}
+    return {t.tag: o.result for t, o in zip(tasks, ran.outcomes, strict=True) if o.result is not None}
 
 
 def table1(results: dict[str, RunResult], scenario_name: str) -> pd.DataFrame:
@@ -302,34 +323,19 @@ def reproduce(
     seed: int | None = None,
     workers: int = 2,
     no_traffic_backend: str = "sumo",
+    scheduler: str | None = None,
     progress: bool = True,
 ) -> pd.DataFrame:
     """Run the study, print Table 1 and write everything into ``out``; return Table 1."""
-    run_seed = seed if seed is not None else (scenario.traffic.seed if scenario.traffic else 42)
-    if progress:
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-        with Progress(
-            TextColumn("[bold]study[/bold] {task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            console=Console(file=sys.stderr),
-            transient=False,
-        ) as bar:
-            task = bar.add_task(scenario.name, total=len(STUDY_ROWS))
-            results = run_study(
-                scenario,
-                seed=run_seed,
-                workers=workers,
-                no_traffic_backend=no_traffic_backend,
-                on_done=lambda label: bar.update(
-                    task, advance=1, description=f"{scenario.name}: {label} done"
-                ),
-            )
-    else:
-        results = run_study(scenario, seed=run_seed, workers=workers, no_traffic_backend=no_traffic_backend)
+    run_seed = seed if seed is not None else scenario.default_seed()
+    results = run_study(
+        scenario,
+        seed=run_seed,
+        workers=workers,
+        no_traffic_backend=no_traffic_backend,
+        scheduler=scheduler,
+        progress=progress,
+    )
     write_study(out, scenario, results, run_seed)
     df = table1(results, scenario.name)
     print_table(df, f"Table 1: {scenario.name}, seed {run_seed}")

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ecodrive.cases import DEFAULT_REFERENCE
+
 if TYPE_CHECKING:  # pandas is imported where it is used: importing this module (and the CLI) stays light
     import pandas as pd
 
@@ -41,8 +43,6 @@ REDUCTION_QUANTITIES: dict[str, str] = {
     "fuel_hbefa_reduction_pct": "fuel_g_hbefa",
 }
 """Paired reductions [%] and the metric each is computed from."""
-DEFAULT_REFERENCE = "acc"
-"""Reference case of the reductions: the paper's case 3 (Table 1 reports reductions with respect to it)."""
 EXTRA_PAIRS: tuple[tuple[str, str], ...] = (("v2i", "eco-cruise"), ("eco-cacc", "cacc"))
 """Further (case, reference) pairs: the paper's case 2 against case 1 (the benefit of V2I without traffic) and
 case 5 against case 4 (the benefit of filtering the lead's acceleration, the paper's last comparison)."""

@@ -352,7 +352,7 @@ def run_case(
         )
     if be.name == "kinematic" and case.driver == "sumo":
         raise UsageError(f"case {case.name!r} is driven by SUMO's own driver model: use --backend sumo")
-    run_seed = seed if seed is not None else (scenario.traffic.seed if scenario.traffic else 42)
+    run_seed = seed if seed is not None else scenario.default_seed()
     spec = RunSpec(
         scenario=scenario,
         route=route,

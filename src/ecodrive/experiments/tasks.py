@@ -234,7 +234,7 @@ def make_task(
                 scale_cross_traffic=v.scale_cross_traffic,
             )
         except ScenarioError as exc:
-            what = RunTask(scenario, name, int(seed), backend, v).label()  # type: ignore[arg-type]
+            what = RunTask(scenario, name, int(seed), backend, v, tag).label()  # type: ignore[arg-type]
             raise UsageError(f"{what}: the varied scenario is invalid: {exc}") from None
     return RunTask(
         cache[levels],

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ecodrive.cases import DEFAULT_REFERENCE, GlosaOptions, get_case
+from ecodrive.defaults import DEFAULT_SEED
 from ecodrive.errors import OneLineParser, UsageError, run_command
 
 _GLOSA = GlosaOptions()
@@ -256,7 +257,12 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add("--erratic", type=levels("--erratic", t.ERRATIC_BOUNDS), metavar="LO:HI:STEP", help="erratic shares")
     add("--backend", choices=["sumo", "kinematic"], default="sumo", help="simulation backend")
-    add("--seed0", type=_seed, default=None, help="first seed (default: the scenario's traffic seed)")
+    add(
+        "--seed0",
+        type=_seed,
+        default=None,
+        help=f"first seed (default: the scenario's traffic seed, {DEFAULT_SEED} without)",
+    )
     add(
         "--keep-cross-traffic", action="store_true", help="with --demand, keep the cross-street flow as it is"
     )

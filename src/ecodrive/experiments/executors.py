@@ -1,4 +1,4 @@
-"""Where a sweep's runs execute: a local pool of fresh processes, or an existing Dask distributed cluster.
+"""Where an experiment's runs execute: a local pool of fresh processes, or an existing Dask distributed cluster.
 
 Local pool. Every run gets a new process from the ``spawn`` context (libsumo holds one simulation per process, and
 a fresh interpreter never inherits a parent's SUMO state); at most ``workers`` run at once. The result comes back
@@ -133,7 +133,7 @@ def run_dask(
     ``on_outcome`` as in :func:`run_local`; a task that raises on the cluster (e.g. ``KilledWorker``) is
     reported with its message. ``key_of(task)`` names the task in Dask's dashboard; ``connect_timeout_s`` is how long
     to wait for the scheduler [s]. Returns the number of
-    workers the cluster had when the sweep started. Raises ``SimulationError`` if the scheduler cannot be reached.
+    workers the cluster had when the runs started. Raises ``SimulationError`` if the scheduler cannot be reached.
     """
     try:
         from dask.distributed import Client, as_completed

@@ -3,13 +3,16 @@
 A default that only one package uses lives with that package (for example the GLOSA options in
 ``ecodrive.cases.GlosaOptions``, the reference case in ``ecodrive.cases``); this module holds the ones that a lower
 and a higher layer both need, so that neither copies the other's number.
+
+``DEFAULT_SEED`` is the traffic seed of a scenario whose ``[traffic]`` table gives none, of a run asked for no
+seed on a scenario without traffic, and the first seed of a sweep on such a scenario: the study's runs and the
+sweeps of ``docs/results.md`` (seeds 42-71) start there.
 """
 
 from __future__ import annotations
 
 DEFAULT_SEED = 42
-"""Traffic seed of a run, the study and the first seed of a sweep when neither the scenario nor the user gives
-one [-]."""
+"""The default traffic seed (also SUMO's seed and the seed of the V2V and SPaT loss draws) [-]."""
 
 DEFAULT_TIME_WEIGHT_G_PER_S = 1.5
 """Time weight w [g/s] of the DP and of every mode that prices time (PaG, Eco-Approach, Eco-Stop,

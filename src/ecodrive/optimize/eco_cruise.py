@@ -28,12 +28,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.defaults import COMFORT_ACCEL_MPS2, COMFORT_DECEL_MPS2, DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.errors import InfeasibleProblem
 from ecodrive.optimize import dp
+from ecodrive.optimize.config import DPConfig
 from ecodrive.optimize.profile import SpeedProfile
 from ecodrive.route import Route
-from ecodrive.scenario import ControllerSpec
 from ecodrive.units import GRAVITY_MPS2
 from ecodrive.vehicle.fuel import FuelModel
 from ecodrive.vehicle.params import VehicleParams
@@ -42,50 +41,6 @@ _POS_TOL_M = 1e-6
 """Features closer than this are one node [m]."""
 _SPEED_TOL_MPS = 1e-9
 """Speeds closer than this are one grid speed [m/s]."""
-
-
-@dataclass(frozen=True)
-class DPConfig:
-    """Resolution, cost weight and comfort limits of the Eco-Cruise DP."""
-
-    ds_m: float = 2.0
-    """Longest stage [m]: 2 m resolves a comfort start from rest (0 -> 2.4 m/s in the first stage) and keeps
-    arlington at ~3,400 stages; halving it changes the cost by well under 0.5 % (tests/optimize)."""
-    dv_mps: float = 0.1
-    """Speed resolution [m/s]: 0.1 m/s (0.22 mph) is below what a driver or a speed controller resolves."""
-    time_weight_g_per_s: float = DEFAULT_TIME_WEIGHT_G_PER_S
-    """Time weight w of the cost fuel + w x time [g/s] (ignored with a trip-time budget). See
-    :data:`DEFAULT_TIME_WEIGHT_G_PER_S` for the choice of the default."""
-    comfort_accel_mps2: float = COMFORT_ACCEL_MPS2
-    """Comfort acceleration limit [m/s^2]."""
-    comfort_decel_mps2: float = COMFORT_DECEL_MPS2
-    """Comfort deceleration limit, a positive number [m/s^2]."""
-    trip_time_tol_s: float = 0.5
-    """With a trip-time budget T, the bisection stops once the trip time lies in [T - tol, T] [s]."""
-    max_bisection_steps: int = 60
-    """Most DP solves the trip-time bisection may use."""
-
-    def __post_init__(self) -> None:
-        for name in ("ds_m", "dv_mps", "comfort_accel_mps2", "comfort_decel_mps2", "trip_time_tol_s"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"DPConfig.{name} must be a positive number, got {value!r}")
-        w = self.time_weight_g_per_s
-        if not (isinstance(w, int | float) and math.isfinite(w) and w >= 0):
-            raise ValueError(f"DPConfig.time_weight_g_per_s must be >= 0, got {w!r}")
-        if self.max_bisection_steps < 1:
-            raise ValueError("DPConfig.max_bisection_steps must be >= 1")
-
-    @classmethod
-    def from_controller_spec(cls, spec: ControllerSpec) -> DPConfig:
-        """The DP settings of a scenario's ``[controller]`` table."""
-        return cls(
-            ds_m=spec.ds_m,
-            dv_mps=spec.dv_mps,
-            time_weight_g_per_s=spec.time_weight_g_per_s,
-            comfort_accel_mps2=spec.comfort_accel_mps2,
-            comfort_decel_mps2=spec.comfort_decel_mps2,
-        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -428,41 +383,3 @@ def solve_eco_cruise(
     if trip_time_s is not None:
         return problem.solve_for_trip_time(trip_time_s)
     return problem.solve()
-
-
-def drive_at_limit_reference(
-    route: Route,
-    vehicle: VehicleParams,
-    fuel_model: FuelModel,
-    config: DPConfig | None = None,
-    *,
-    stop_at_signals: bool = True,
-    stop_at_stop_signs: bool = True,
-    s_start_m: float = 0.0,
-    s_end_m: float | None = None,
-    v_start_mps: float = 0.0,
-    v_end_mps: float = 0.0,
-) -> SpeedProfile:
-    """A feasible comparison profile on the DP's grid: accelerate at the comfort (or traction) limit up to the
-    speed limit, hold it, and brake at the comfort deceleration as late as the next lower limit or stop
-    allows. Its ``cost`` uses the same stage cost and time weight as the DP."""
-    problem = build_problem(
-        route,
-        vehicle,
-        fuel_model,
-        config,
-        stop_at_signals=stop_at_signals,
-        stop_at_stop_signs=stop_at_stop_signs,
-        s_start_m=s_start_m,
-        s_end_m=s_end_m,
-        v_start_mps=v_start_mps,
-        v_end_mps=v_end_mps,
-    )
-    return problem.drive_at_limit()
-
-
-def evaluate_profile(
-    problem: EcoCruiseProblem, v_nodes_mps: np.ndarray, time_weight_g_per_s: float | None = None
-) -> SpeedProfile:
-    """Cost (and times, fuel) of any speed sequence on the problem's nodes, with the DP's stage cost."""
-    return problem.evaluate(v_nodes_mps, time_weight_g_per_s)

@@ -23,7 +23,7 @@ from ecodrive.control.types import (
     Observation,
     SpeedReference,
 )
-from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
+from ecodrive.defaults import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
 

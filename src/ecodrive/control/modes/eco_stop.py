@@ -33,7 +33,7 @@ from ecodrive.control.modes.tracking import PlanTracker, TrackingParams, profile
 from ecodrive.control.modes.v2i_common import SpeedLimitMap, accel_limit_mps2, lowest_limit_mps
 from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M, stop_accel_mps2
 from ecodrive.control.types import NO_CONTEXT, ControllerParams, Decision, ModeContext, Observation
-from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
+from ecodrive.defaults import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams
 

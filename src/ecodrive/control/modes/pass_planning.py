@@ -26,7 +26,7 @@ from ecodrive.control.types import (
     ControllerParams,
     SpatMessage,
 )
-from ecodrive.optimize import DEFAULT_TIME_WEIGHT_G_PER_S
+from ecodrive.defaults import DEFAULT_TIME_WEIGHT_G_PER_S
 from ecodrive.vehicle.fuel import FuelModel
 
 PassOption = Literal["accelerate", "keep", "decelerate"]

@@ -120,7 +120,7 @@ class GreenConfirmCap:
         if msg.state == "R":
             t_green = max(msg.min_end_time_s, msg.likely_end_time_s)
         elif msg.state == "Y" and msg.program is not None:
-            if v > 0.1 and t + d / v <= msg.min_end_time_s:
+            if v > self.params.stop_speed_mps and t + d / v <= msg.min_end_time_s:
                 return a_mps2  # crossing within the yellow: Pass-at-Green's yellow rule
             t_green = msg.program.state_at(msg.min_end_time_s + 1e-6)[1]
         else:

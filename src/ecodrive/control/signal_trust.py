@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M
+from ecodrive.control.stopping import MIN_STOP_ROOM_M, STOP_TARGET_BEFORE_LINE_M
 from ecodrive.control.types import Observation, SignalState, SpatMessage
 
 
@@ -139,7 +139,7 @@ def stoppable_accel_mps2(speed_mps: float, distance_m: float, dt_s: float, onset
     if v <= 0.0:
         return math.inf
     room = distance_m - STOP_TARGET_BEFORE_LINE_M
-    if room <= 0.05:
+    if room <= MIN_STOP_ROOM_M:
         return -v / dt_s
     a = -v * v / (2.0 * room)
     return a if a < -onset_mps2 else math.inf

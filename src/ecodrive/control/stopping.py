@@ -4,6 +4,9 @@ from __future__ import annotations
 
 STOP_TARGET_BEFORE_LINE_M = 0.25
 """The ego aims to stop with its front this far before the stop line (within the 0.5 m tolerance) [m]."""
+MIN_STOP_ROOM_M = 0.05
+"""With less room than this to the stop target, a stop is asked for within one period (no division by a
+vanishing distance) [m]."""
 
 
 def stopped_at_line(

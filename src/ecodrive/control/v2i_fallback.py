@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from ecodrive.control.modes.eco_approach import standstill_accel_mps2
 from ecodrive.control.proposal import Proposal
 from ecodrive.control.signal_trust import SignalStatus, SignalTrustParams, stoppable_accel_mps2
-from ecodrive.control.stopping import STOP_TARGET_BEFORE_LINE_M, stopped_at_line
+from ecodrive.control.stopping import MIN_STOP_ROOM_M, STOP_TARGET_BEFORE_LINE_M, stopped_at_line
 from ecodrive.control.types import ControllerParams, Observation
 
 if TYPE_CHECKING:
@@ -57,7 +57,7 @@ class FallbackApproach:
         tp = self.trust
         v = max(obs.speed_mps, 0.0)
         room = status.distance_m - STOP_TARGET_BEFORE_LINE_M
-        need = v * v / (2.0 * room) if room > 0.05 else math.inf
+        need = v * v / (2.0 * room) if room > MIN_STOP_ROOM_M else math.inf
         since = status.yellow_seen_since_s
         left_s = since + tp.min_yellow_s - obs.t_s if since is not None else 0.0
         if need <= tp.yellow_stop_decel_mps2:

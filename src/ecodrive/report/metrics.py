@@ -23,10 +23,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ecodrive.defaults import STOPPED_SPEED_MPS
 from ecodrive.route import Route
 
-STOP_SPEED_MPS = 0.1
-"""Below this speed the ego is stopped [m/s]."""
+STOP_SPEED_MPS = STOPPED_SPEED_MPS
+"""Below this speed the ego is stopped (the controller's own threshold) [m/s]."""
 MOVING_SPEED_MPS = 1.0
 """The ego must exceed this speed between two counted stops [m/s]."""
 STOP_SIGN_ZONE_M = 3.0

@@ -155,6 +155,11 @@ class ControllerSpec(_Model):
         default=JERK_LIMIT_MPS3, gt=0, le=20, description="Comfort jerk limit [m/s^3]."
     )
     fuel_model: str = Field(default="paper", description="Fuel model used as the optimiser's cost.")
+    modes: dict[str, dict[str, Any]] = Field(
+        default_factory=dict,
+        description="Parameters of the controller's modes: a table per mode (``[controller.modes.lane_change]``), "
+        "checked against the modes' parameter classes when a run starts (see docs/scenarios.md).",
+    )
 
 
 class Scenario(_Model):

@@ -26,7 +26,7 @@ from ecodrive.atomic import write_json
 from ecodrive.cases import Case, GlosaOptions
 from ecodrive.control.controller import ControllerConfig, HighLevelController, ModeLogEntry
 from ecodrive.control.mandatory import MandatoryStop
-from ecodrive.control.modes.registry import ModeSettings
+from ecodrive.control.modes.registry import ModeSettings, settings_from_overrides
 from ecodrive.control.types import (
     ControllerParams,
     Neighbour,
@@ -36,7 +36,7 @@ from ecodrive.control.types import (
     StopSignAhead,
 )
 from ecodrive.defaults import STOPPED_SPEED_MPS
-from ecodrive.errors import SimulationError, UsageError
+from ecodrive.errors import ScenarioError, SimulationError, UsageError
 from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
 from ecodrive.route import Route
@@ -349,6 +349,12 @@ def run_case(
     """
     if glosa is not None and case.glosa is None:
         raise UsageError(f"case {case.name!r} does not use SUMO's GLOSA device")
+    if mode_settings is None:
+        try:
+            mode_settings = settings_from_overrides(scenario.controller.modes)
+        except ValueError as exc:
+            key, _, reason = str(exc).partition(": ")
+            raise ScenarioError(scenario.name, key, reason) from None
     route = Route.from_scenario(scenario)
     vehicle = vehicle_from_spec(scenario.vehicle.preset, dict(scenario.vehicle.model_extra or {}))
     with_traffic = case.with_traffic and scenario.traffic is not None and not no_traffic

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from ecodrive.control.modes.acc import AccMode, AccParams
 from ecodrive.control.modes.cacc import CaccMode, CaccParams
@@ -55,6 +57,63 @@ class ModeSettings:
             eco_departure=dataclasses.replace(self.eco_departure, time_weight_g_per_s=w),
             eco_stop=dataclasses.replace(self.eco_stop, time_weight_g_per_s=w),
         )
+
+
+def _unknown(path: str, key: str, known: list[str]) -> ValueError:
+    close = difflib.get_close_matches(key, known, n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else f" (known: {', '.join(known)})"
+    return ValueError(f"{path}.{key}: unknown key{hint}")
+
+
+def _override(obj: Any, values: Mapping[str, Any], path: str) -> Any:
+    """``obj`` (a frozen parameter dataclass) with ``values`` replacing its fields, checked field by field."""
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{path}: expected a table of parameters")
+    known = [f.name for f in dataclasses.fields(obj)]
+    changes: dict[str, Any] = {}
+    for key, value in values.items():
+        if key not in known:
+            raise _unknown(path, key, known)
+        current = getattr(obj, key)
+        where = f"{path}.{key}"
+        if dataclasses.is_dataclass(current):
+            changes[key] = _override(current, value, where)
+        elif isinstance(current, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"{where}: expected true or false, got {value!r}")
+            changes[key] = value
+        elif isinstance(current, int | float) or current is None:
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ValueError(f"{where}: expected a finite number, got {value!r}")
+            changes[key] = type(current)(value) if isinstance(current, int | float) else float(value)
+            if isinstance(current, int) and changes[key] != value:
+                raise ValueError(f"{where}: expected an integer, got {value!r}")
+        elif isinstance(current, str):
+            if not isinstance(value, str):
+                raise ValueError(f"{where}: expected a string, got {value!r}")
+            changes[key] = value
+        else:
+            raise ValueError(f"{where}: cannot be set from a scenario")
+    try:
+        return dataclasses.replace(obj, **changes)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {exc}") from None
+
+
+def settings_from_overrides(
+    overrides: Mapping[str, Mapping[str, Any]], base: ModeSettings | None = None
+) -> ModeSettings:
+    """``base`` (the defaults) with a scenario's ``[controller.modes.NAME]`` tables applied: NAME is a field of
+    :class:`ModeSettings` (``lane_change``, ``cacc``, ...), each key one of that mode's parameters (nested tables for
+    nested parameter sets, e.g. ``[controller.modes.lane_change.gap]``). Raises ``ValueError`` naming the key."""
+    settings = base if base is not None else ModeSettings()
+    for name, values in overrides.items():
+        if isinstance(values, Mapping) and "time_weight_g_per_s" in values:
+            raise ValueError(
+                f"controller.modes.{name}.time_weight_g_per_s: set controller.time_weight_g_per_s instead "
+                "(one time weight for the DP and every mode)"
+            )
+    return _override(settings, overrides, "controller.modes") if overrides else settings
 
 
 @dataclass(frozen=True)

@@ -104,3 +104,11 @@ def test_the_cli_reports_a_bad_override_on_one_line_with_exit_2(tmp_path: Path) 
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "controller.modes.cacc.time_gap" in lines[0], proc.stderr
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_an_experiment_refuses_a_bad_override_when_it_plans() -> None:
+    from ecodrive.experiments.tasks import make_task
+
+    sc = _with_modes(load_scenario("arlington"), {"lane_change": {"gap": {"margin": 1.0}}})
+    with pytest.raises(ScenarioError, match=r"controller\.modes\.lane_change\.gap\.margin: unknown key"):
+        make_task(sc, "v2i", 42, "kinematic")

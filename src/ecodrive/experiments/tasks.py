@@ -217,6 +217,7 @@ def make_task(
     """
     from ecodrive.cases import get_case
     from ecodrive.provenance import code_fingerprint
+    from ecodrive.sim.runner import scenario_mode_settings
 
     if backend not in BACKENDS:
         raise UsageError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
@@ -225,6 +226,7 @@ def make_task(
     cache = varied if varied is not None else {}
     name = get_case(case).name
     if levels not in cache:
+        scenario_mode_settings(scenario)  # the modes' parameters are checked before anything runs
         try:
             cache[levels] = vary_scenario(
                 scenario,

@@ -217,6 +217,16 @@ class ObservationBuilder:
         )
 
 
+def scenario_mode_settings(scenario: Scenario) -> ModeSettings:
+    """The modes' parameters a scenario asks for (``[controller.modes.NAME]``); ``ScenarioError`` naming the key
+    when one is not valid."""
+    try:
+        return settings_from_overrides(scenario.controller.modes)
+    except ValueError as exc:
+        key, _, reason = str(exc).partition(": ")
+        raise ScenarioError(scenario.name, key, reason) from None
+
+
 def build_controller(
     case: Case,
     scenario: Scenario,
@@ -350,11 +360,7 @@ def run_case(
     if glosa is not None and case.glosa is None:
         raise UsageError(f"case {case.name!r} does not use SUMO's GLOSA device")
     if mode_settings is None:
-        try:
-            mode_settings = settings_from_overrides(scenario.controller.modes)
-        except ValueError as exc:
-            key, _, reason = str(exc).partition(": ")
-            raise ScenarioError(scenario.name, key, reason) from None
+        mode_settings = scenario_mode_settings(scenario)
     route = Route.from_scenario(scenario)
     vehicle = vehicle_from_spec(scenario.vehicle.preset, dict(scenario.vehicle.model_extra or {}))
     with_traffic = case.with_traffic and scenario.traffic is not None and not no_traffic

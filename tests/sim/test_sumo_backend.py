@@ -15,7 +15,7 @@ from ecodrive.route import Route
 from ecodrive.scenario import Scenario, load_scenario, scenario_from_dict
 from ecodrive.sim.backend import EgoControl, EgoView, RunSpec
 from ecodrive.sim.sumo import SumoBackend
-from ecodrive.sim.sumo.backend import _SIGNAL_STATE
+from ecodrive.sim.sumo.signals import LINK_STATE
 from ecodrive.vehicle.params import get_preset
 
 pytestmark = pytest.mark.sumo
@@ -122,7 +122,7 @@ def test_sumo_signal_states_equal_the_route_signals_every_step(sumo_driven: Sumo
         states = sumo_driven.raw_states[sig.id]
         assert states[-1][0] - states[0][0] > 2 * sig.cycle_s
         # After the step that ended at t, SUMO shows the state of that step, i.e. of time t - dt/2.
-        mismatches = [(t, s) for t, s in states if t > 0 and _SIGNAL_STATE[s] != sig.state_at(t - DT / 2)]
+        mismatches = [(t, s) for t, s in states if t > 0 and LINK_STATE[s] != sig.state_at(t - DT / 2)]
         assert mismatches == []
 
 

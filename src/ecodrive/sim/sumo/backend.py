@@ -26,29 +26,27 @@ gaps to other vehicles and distances to stop lines are horizontal like it. SUMO'
 0.1 m past its length, ``s_m`` = 5.0 m for a 4.9 m car.
 
 SUMO is imported lazily (inside :meth:`SumoBackend.start`): importing this module needs neither libsumo nor
-traci.
+traci. The pieces: :mod:`~ecodrive.sim.sumo.inputs` builds a run's files and command line,
+:mod:`~ecodrive.sim.sumo.connect` starts SUMO, :mod:`~ecodrive.sim.sumo.signals` reads the junctions ahead and
+:mod:`~ecodrive.sim.sumo.traffic` tracks the background vehicles.
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import heapq
-import itertools
-import json
 import math
-from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from ecodrive.atomic import write_json
-from ecodrive.control.types import SignalProgram, SignalState
 from ecodrive.errors import SimulationError
-from ecodrive.sim.backend import EGO_ID, EgoControl, EgoView, OtherVehicle, RunSpec, SignalView
+from ecodrive.sim.backend import EGO_ID, EgoControl, EgoView, OtherVehicle, RunSpec
+from ecodrive.sim.sumo import connect, inputs
 from ecodrive.sim.sumo import demand as dm
-from ecodrive.sim.sumo.binaries import INSTALL_HINT, find_binary, run_tool
-from ecodrive.sim.sumo.netgen import NetgenOptions, SumoNetwork, build_network, default_cache_root
+from ecodrive.sim.sumo.binaries import find_binary
+from ecodrive.sim.sumo.netgen import NetgenOptions, SumoNetwork
+from ecodrive.sim.sumo.signals import SignalReader, junction_clear
+from ecodrive.sim.sumo.traffic import TrafficTracker
 
 T = TypeVar("T")
 
@@ -62,25 +60,6 @@ LANE_CHANGE_MODE_SUMO = 1621
 """SUMO's default lane-change mode."""
 LANE_CHANGE_REQUEST_S = 2.0
 """How long a commanded lane change stays requested [s] (SUMO changes lanes instantly, at the next step)."""
-
-_SIGNAL_STATE: dict[str, SignalState] = {
-    "G": "G", "g": "G", "O": "G", "o": "G",
-    "y": "Y", "Y": "Y",
-    "r": "R", "R": "R", "u": "R", "s": "R",
-}  # fmt: skip
-"""SUMO link state -> the ego's signal state (``u`` is red-yellow, ``s`` a right-on-red stop: both red)."""
-
-
-@dataclass(frozen=True)
-class _LinkProgram:
-    """A TLS program seen from one link: phase durations and the link's state in each."""
-
-    durations_s: tuple[float, ...]
-    """Duration of each phase [s]."""
-    states: tuple[SignalState, ...]
-    """The link's state in each phase."""
-    program: SignalProgram | None
-    """The program as green/yellow/red and offset, when it is one such cycle."""
 
 
 class SumoBackend:
@@ -129,23 +108,10 @@ class SumoBackend:
         self._crossing_from: str | None = None
         self._lc_target: int | None = None
         self._lc_until_s = -math.inf
-        self._departures: list[tuple[str, float]] = []
-        self._vtype_of: dict[str, str] = {}
-        self._present: set[str] = set()
-        self._perturb: list[tuple[float, int, str, float, Iterator[tuple[float, float]]]] = []
-        self._seq = itertools.count()
+        self._traffic = TrafficTracker()
         self._collisions: tuple[tuple[str, str, str], ...] = ()
-        self._link_programs: dict[tuple[str, int], _LinkProgram] = {}
-        self._signal_memo: dict[tuple[Any, ...], tuple[str, SignalState, float, SignalProgram | None]] = {}
-        """(tls, link, state char, next switch, phase, switch pending) -> (id, state, end of state, program)."""
-        self._tls_timing: dict[str, tuple[float, Any, Any]] = {}
-        """TLS id -> (next switch [s], SUMO's next switch and phase) of a fixed-time TLS, valid until then."""
-        self._tls_fixed: dict[str, bool] = {}
-        """TLS id -> whether it runs a fixed-time program."""
-        self._static_of: dict[str, tuple[float, bool, bool]] = {}
-        """Vehicle id -> (length [m], V2V, erratic): fixed for a vehicle's life, read once."""
+        self._signal_reader = SignalReader({})
         self._stop_edges: dict[str, str] = {}
-        self._stop_line_m: dict[str, float] = {}
         self._scheduled: dict[str, float] = {}
         self._last_view: EgoView | None = None
 
@@ -160,86 +126,20 @@ class SumoBackend:
 
     def files_for(self, spec: RunSpec) -> tuple[SumoNetwork, list[Path]]:
         """The network (built or from the cache) and the route files of a run (written unless cached)."""
-        if spec.step_length_s <= 0 or spec.step_length_s > 1.0:
-            raise SimulationError(f"step_length_s = {spec.step_length_s:g} s must be in (0, 1] s")
-        root = Path(spec.work_dir) if spec.work_dir is not None else default_cache_root()
-        net = build_network(spec.scenario, root, self.netgen_options, self.bin_dir)
-        files: list[Path] = []
-        sc = spec.scenario
-        if spec.with_traffic and sc.traffic is not None:
-            key = {
-                "seed": spec.seed,
-                "horizon": dm.round_up_horizon_s(spec.max_time_s),
-                "ego": [sc.ego.depart_s, sc.ego.lane_index],
-                "options": asdict(self.demand_options),
-            }
-            path = net.folder / f"traffic-{_digest(key)}.rou.xml"
-            # the scheduled departures (the perturbation times depend on them) are cached beside the route
-            # file: drawing the whole demand again only to learn them took about 0.1 s a run
-            departs = path.with_name(path.name.removesuffix(".rou.xml") + ".departs.json")
-            scheduled = _read_departs(departs) if path.is_file() else None
-            if scheduled is None:
-                demand = self.traffic_demand(spec, net)
-                scheduled = {v.id: v.depart_s for v in demand.vehicles}
-                if not path.is_file():
-                    dm.write_traffic(demand, path)
-                with contextlib.suppress(OSError):  # a read-only cache still runs, it only draws again
-                    write_json(departs, scheduled)
-            self._scheduled = scheduled
-            files.append(path)
-        ego = dm.ego_setup(sc, spec.vehicle, spec.ego_driver == "sumo", spec.ego_car_follow_model)
-        path = net.folder / f"ego-{_digest(asdict(ego))}.rou.xml"
-        if not path.is_file():
-            dm.write_ego(ego, net, path)
-        files.append(path)
+        net, files, self._scheduled = inputs.run_files(
+            spec, self.netgen_options, self.demand_options, self.bin_dir
+        )
         return net, files
 
     def traffic_demand(self, spec: RunSpec, net: SumoNetwork) -> dm.TrafficDemand:
         """The background traffic of a run (``spec.scenario.traffic`` must be set)."""
-        sc = spec.scenario
-        assert sc.traffic is not None
-        return dm.generate_traffic(
-            sc.traffic,
-            net,
-            spec.seed,
-            dm.round_up_horizon_s(spec.max_time_s),
-            ego_depart_s=sc.ego.depart_s,
-            ego_lane=sc.ego.lane_index,
-            options=self.demand_options,
-        )
+        return inputs.traffic_demand(spec, net, self.demand_options)
 
     def command(self, spec: RunSpec) -> tuple[SumoNetwork, list[str]]:
         """The network and the SUMO command line of a run (its inputs are built or taken from the cache)."""
         binary = find_binary("sumo-gui" if spec.gui else "sumo", self.bin_dir)
         net, route_files = self.files_for(spec)
-        args = [
-            str(binary),
-            "--net-file", str(net.net_file),
-            "--route-files", ",".join(str(p) for p in route_files),
-            "--begin", "0",
-            "--step-length", f"{spec.step_length_s:g}",
-            "--step-method.ballistic", "true",
-            "--collision.action", "warn",
-            "--collision.check-junctions", "true",
-            "--collision.mingap-factor", "0",
-            "--time-to-teleport", "-1",
-            "--seed", str(spec.seed),
-            "--thread-rngs", str(_rng_count(net.lane_count)),
-            "--xml-validation", "never",
-            "--no-step-log", "true",
-            "--no-warnings", "true",
-            "--duration-log.disable", "true",
-        ]  # fmt: skip
-        if spec.glosa is not None and spec.ego_driver == "sumo":
-            args += [
-                "--device.glosa.explicit", EGO_ID,
-                "--device.glosa.range", f"{spec.glosa.range_m:g}",
-                "--device.glosa.min-speed", f"{spec.glosa.min_speed_mps:g}",
-            ]  # fmt: skip
-        if spec.gui:
-            args += ["--start", "true", "--quit-on-end", "true"]
-        args += list(self.extra_sumo_args)
-        return net, args
+        return net, inputs.sumo_command(spec, binary, net, route_files, self.extra_sumo_args)
 
     def start(self, spec: RunSpec) -> None:
         """Build (or load from cache) the network and demand, and start SUMO. Raises ``SimulationError``."""
@@ -249,12 +149,14 @@ class SumoBackend:
         self.sumo_args = args
         self._spec, self._net = spec, net
         self._stop_edges = {i.east_in: i.id for i in net.intersections if i.kind == "stop"}
-        self._stop_line_m = {i.id: i.position_m for i in net.intersections}
-        self._preflight(args, net)
+        self._signal_reader = SignalReader({i.id: i.position_m for i in net.intersections}, gui=spec.gui)
+        self._traffic = TrafficTracker(spec.seed, self.demand_options, self._scheduled)
+        inputs.preflight(args, net, self.bin_dir, remember=not self.extra_sumo_args)
         if spec.gui or self.use_traci:
-            self._start_traci(args)
+            started = connect.start_traci(args, label=f"ecodrive-{id(self)}")
         else:
-            self._start_libsumo(args)
+            started = connect.start_libsumo(args)
+        self._conn, self._tc, self._recoverable = started.conn, started.constants, started.recoverable
         missing = set(spec.scenario.signal_ids()) - set(
             self._call(lambda c: c.trafficlight.getIDList(), "TLS ids")
         )
@@ -263,64 +165,6 @@ class SumoBackend:
             raise SimulationError(
                 f"the SUMO network lacks the signals {sorted(missing)}: delete {net.folder}"
             )
-
-    def _preflight(self, args: list[str], net: SumoNetwork) -> None:
-        """Load the run's inputs once with the ``sumo`` program (``--end 0``) so that a broken input is
-        reported with SUMO's own message: libsumo may crash the whole process on a file it cannot load.
-
-        Inputs that passed are remembered (a marker in the network's folder, keyed by the command line and
-        the size and modification time of every input file) and not loaded twice; with extra SUMO options,
-        which may name more inputs, the check always runs."""
-        marker = None if self.extra_sumo_args else _checked_marker(args, net)
-        if marker is not None and marker.is_file():
-            return
-        exe = find_binary("sumo", self.bin_dir)
-        try:
-            run_tool(
-                [str(exe), *args[1:], "--end", "0"], "checking the SUMO inputs", cwd=net.folder, timeout_s=120
-            )
-        except SimulationError as exc:
-            raise SimulationError(
-                f"{exc}\n(inputs in {net.folder}; delete that folder to rebuild the network and demand)"
-            ) from None
-        if marker is not None:
-            with contextlib.suppress(OSError):
-                marker.touch()
-
-    def _start_libsumo(self, args: list[str]) -> None:
-        try:
-            import libsumo
-            import traci.constants as tc
-        except ImportError as exc:
-            raise SimulationError(f"libsumo is not available ({exc}): {INSTALL_HINT}") from None
-        if libsumo.simulation.isLoaded():
-            raise SimulationError(
-                "libsumo already runs a simulation in this process (one per process): close() the other "
-                "SumoBackend first, or run each simulation in its own process"
-            )
-        self._tc = tc
-        self._recoverable = (libsumo.TraCIException,)
-        try:
-            libsumo.start(args)
-        except Exception as exc:
-            raise SimulationError(f"SUMO failed to start: {exc}\ncommand: {' '.join(args)}") from None
-        self._conn = libsumo
-
-    def _start_traci(self, args: list[str]) -> None:
-        try:
-            import traci
-            import traci.constants as tc
-            from traci.exceptions import TraCIException
-        except ImportError as exc:
-            raise SimulationError(f"traci is not available ({exc}): {INSTALL_HINT}") from None
-        label = f"ecodrive-{id(self)}"
-        self._tc = tc
-        self._recoverable = (TraCIException,)
-        try:
-            traci.start(args, label=label)
-        except Exception as exc:
-            raise SimulationError(f"SUMO (traci) failed to start: {exc}\ncommand: {' '.join(args)}") from None
-        self._conn = traci.getConnection(label)
 
     def close(self) -> None:
         """Stop SUMO and release it (idempotent)."""
@@ -368,28 +212,14 @@ class SumoBackend:
             if vid == EGO_ID:
                 self._on_ego_entered(c)
                 continue
-            depart = float(veh.getDeparture(vid))
-            self._departures.append((vid, depart))
-            self._present.add(vid)
-            vtype = veh.getTypeID(vid)
-            self._vtype_of[vid] = vtype
-            info = dm.TRAFFIC_VTYPES.get(vtype)
-            if info is not None and info.erratic:
-                assert self._spec is not None
-                scheduled = self._scheduled_depart(vid, depart)
-                it = dm.speed_perturbations(self._spec.seed, vid, scheduled, self.demand_options)
-                self._push_perturbation(vid, it)
+            self._traffic.departed(veh, vid)
         for vid in sim.getArrivedIDList():
             if vid == EGO_ID:
                 self._ego_in = False
                 self._ego_arrived = True
             else:
-                self._present.discard(vid)
-        while self._perturb and self._perturb[0][0] <= self._t_s + 1e-9:
-            _t, _k, vid, factor, it = heapq.heappop(self._perturb)
-            if vid in self._present:
-                veh.setSpeedFactor(vid, factor)
-                self._push_perturbation(vid, it)
+                self._traffic.arrived(vid)
+        self._traffic.perturb(veh, self._t_s)
         collisions = []
         for col in sim.getCollisions():
             if EGO_ID in (col.collider, col.victim):
@@ -401,15 +231,6 @@ class SumoBackend:
                 self._crossing_from = None
                 if self._controlled:
                     veh.setSpeedMode(EGO_ID, SPEED_MODE_ECODRIVE)
-
-    def _scheduled_depart(self, vid: str, actual_s: float) -> float:
-        """A vehicle's scheduled departure (perturbation times depend on it, not on insertion delays)."""
-        return self._scheduled.get(vid, actual_s)
-
-    def _push_perturbation(self, vid: str, it: Iterator[tuple[float, float]]) -> None:
-        nxt = next(it, None)
-        if nxt is not None:
-            heapq.heappush(self._perturb, (nxt[0], next(self._seq), vid, nxt[1], it))
 
     def _on_ego_entered(self, c: Any) -> None:
         assert self._spec is not None
@@ -530,7 +351,7 @@ class SumoBackend:
         lead = None
         if leader and leader[0]:
             vid = leader[0]
-            length, v2v, erratic = self._static(veh, vid)
+            length, v2v, erratic = self._traffic.static(veh, vid)
             gap = (float(veh.getPosition(vid)[0]) - length) - x_m
             if gap <= rng:
                 lead = OtherVehicle(vid, gap, float(veh.getSpeed(vid)), float(veh.getAcceleration(vid)), v2v)
@@ -539,10 +360,10 @@ class SumoBackend:
             n_lanes = self.network.lanes_per_direction
             left = lane + 1 < n_lanes
             right = lane > 0
-            left_follower = self._neighbour(veh, 0, x_m, ego_len, rng) if left else None
-            right_follower = self._neighbour(veh, 1, x_m, ego_len, rng) if right else None
-            left_leader = self._neighbour(veh, 2, x_m, ego_len, rng) if left else None
-            right_leader = self._neighbour(veh, 3, x_m, ego_len, rng) if right else None
+            left_follower = self._traffic.neighbour(veh, 0, x_m, ego_len, rng) if left else None
+            right_follower = self._traffic.neighbour(veh, 1, x_m, ego_len, rng) if right else None
+            left_leader = self._traffic.neighbour(veh, 2, x_m, ego_len, rng) if left else None
+            right_leader = self._traffic.neighbour(veh, 3, x_m, ego_len, rng) if right else None
         else:
             left_follower = right_follower = left_leader = right_leader = None
         if self._lc_target is not None and (lane == self._lc_target or self._t_s > self._lc_until_s):
@@ -560,212 +381,16 @@ class SumoBackend:
             left_follower=left_follower,
             right_leader=right_leader,
             right_follower=right_follower,
-            signals=self._signals(c, veh.getNextTLS(EGO_ID), x_m),
-            junction_clear=self._junction_clear(c, road, waiting_s),
+            signals=self._signal_reader.views(c, veh.getNextTLS(EGO_ID), x_m, self._t_s),
+            junction_clear=road not in self._stop_edges or junction_clear(c, waiting_s),
             fuel_rate_hbefa_g_s=fuel_mg_s / 1000.0,
             collisions=self._collisions,
             lane_changing=self._lc_target is not None,
             extra=extra,
         )
 
-    def _static(self, veh: Any, vid: str) -> tuple[float, bool, bool]:
-        """(length [m], V2V, erratic) of a vehicle, read from SUMO once."""
-        got = self._static_of.get(vid)
-        if got is None:
-            info = dm.TRAFFIC_VTYPES.get(self._vtype_of.get(vid) or veh.getTypeID(vid))
-            got = (
-                float(veh.getLength(vid)),
-                bool(info.v2v) if info is not None else False,
-                bool(info is not None and info.erratic),
-            )
-            self._static_of[vid] = got
-        return got
-
-    def _neighbour(
-        self, veh: Any, mode: int, x_ego_m: float, ego_len_m: float, rng_m: float
-    ) -> OtherVehicle | None:
-        """The nearest vehicle within range of SUMO's ``getNeighbors(ego, mode)`` (bit 0: right, else left;
-        bit 1: leaders, else followers)."""
-        best: OtherVehicle | None = None
-        for vid, _dist in veh.getNeighbors(EGO_ID, mode):
-            other = self._other(veh, vid, x_ego_m, ego_len_m, ahead=bool(mode & 2))
-            if other.gap_m <= rng_m and (best is None or other.gap_m < best.gap_m):
-                best = other
-        return best
-
-    def _other(self, veh: Any, vid: str, x_ego_m: float, ego_len_m: float, ahead: bool) -> OtherVehicle:
-        length, v2v, _erratic = self._static(veh, vid)
-        x = float(veh.getPosition(vid)[0])
-        gap = (x - length) - x_ego_m if ahead else (x_ego_m - ego_len_m) - x
-        return OtherVehicle(
-            id=vid,
-            gap_m=gap,
-            speed_mps=float(veh.getSpeed(vid)),
-            accel_mps2=float(veh.getAcceleration(vid)),
-            v2v=v2v,
-        )
-
-    def _signals(self, c: Any, next_tls: Any, x_m: float) -> tuple[SignalView, ...]:
-        """The signals ahead (SUMO's ``getNextTLS``); distances are horizontal, like ``s_m``."""
-        out = []
-        tls = c.trafficlight
-        memo = self._signal_memo
-        t_s = self._t_s
-        timing = self._tls_timing
-        for tls_id, link_index, dist, state_char in next_tls:
-            known = timing.get(tls_id)
-            if known is not None and t_s + 1e-6 < known[0]:
-                raw_switch, raw_phase = known[1], known[2]
-            else:
-                raw_switch = tls.getNextSwitch(tls_id)
-                raw_phase = tls.getPhase(tls_id)
-                if self._fixed_time(c, tls_id):
-                    # a fixed-time program keeps its phase and next switch until that switch
-                    timing[tls_id] = (float(raw_switch), raw_switch, raw_phase)
-            # what follows depends on the time only through whether the switch is pending now
-            key = (tls_id, link_index, state_char, raw_switch, raw_phase, float(raw_switch) <= t_s + 1e-6)
-            got = memo.get(key)
-            if got is None:
-                got = memo[key] = self._signal_state(c, tls_id, link_index, state_char, raw_switch, raw_phase)
-            sid, state, next_switch, program = got
-            stop_line = self._stop_line_m.get(sid)
-            distance = stop_line - x_m if stop_line is not None else float(dist)
-            out.append(SignalView(sid, distance, state, next_switch, program))
-        return tuple(out)
-
-    def _signal_state(
-        self, c: Any, tls_id: Any, link_index: Any, state_char: str, raw_switch: Any, raw_phase: Any
-    ) -> tuple[str, SignalState, float, SignalProgram | None]:
-        """(signal id, state, absolute end of the state, program) of one link of a TLS now."""
-        state = _SIGNAL_STATE.get(state_char, "R")
-        prog = self._link_program(c, tls_id, int(link_index))
-        next_switch = float(raw_switch)
-        phase = int(raw_phase)
-        n = len(prog.durations_s)
-        if n and next_switch <= self._t_s + 1e-6:
-            # SUMO switches a light at the start of the step that begins at the switch time: the state the ego
-            # meets over the next step is already the next phase's (so the view equals Signal.state_at(t)).
-            phase = (phase + 1) % n
-            state = prog.states[phase]
-            next_switch += prog.durations_s[phase]
-        if n and prog.states[phase % n] == state:
-            for k in range(1, n):
-                if prog.states[(phase + k) % n] != state:
-                    break
-                next_switch += prog.durations_s[(phase + k) % n]
-        return str(tls_id), state, next_switch, prog.program
-
-    def _fixed_time(self, c: Any, tls_id: str) -> bool:
-        """Whether a TLS runs a fixed-time ("static") program (not in the GUI, where a user may change it)."""
-        fixed = self._tls_fixed.get(tls_id)
-        if fixed is None:
-            tls = c.trafficlight
-            program_id = tls.getProgram(tls_id)
-            logics = [lg for lg in tls.getAllProgramLogics(tls_id) if lg.programID == program_id]
-            spec = self._spec
-            fixed = bool(logics) and int(logics[0].type) == 0 and spec is not None and not spec.gui
-            self._tls_fixed[tls_id] = fixed
-        return fixed
-
-    def _link_program(self, c: Any, tls_id: str, link_index: int) -> _LinkProgram:
-        """The active program of a TLS for one link, from SUMO's own definition (cached, being static)."""
-        key = (tls_id, link_index)
-        if key in self._link_programs:
-            return self._link_programs[key]
-        tls = c.trafficlight
-        program_id = tls.getProgram(tls_id)
-        logics = [lg for lg in tls.getAllProgramLogics(tls_id) if lg.programID == program_id]
-        if not logics:
-            prog = _LinkProgram((), (), None)
-        else:
-            phases = logics[0].phases
-            durations = tuple(float(p.duration) for p in phases)
-            states: tuple[SignalState, ...] = tuple(
-                _SIGNAL_STATE.get(p.state[link_index], "R") for p in phases
-            )
-            prog = _LinkProgram(durations, states, self._program(c, tls_id, durations, states))
-        self._link_programs[key] = prog
-        return prog
-
-    def _program(
-        self, c: Any, tls_id: str, durations: tuple[float, ...], states: tuple[SignalState, ...]
-    ) -> SignalProgram | None:
-        """The program as green, yellow, red and the time green begins (None unless it is one such cycle)."""
-        n = len(durations)
-        starts = [k for k in range(n) if states[k] == "G" and states[k - 1] != "G"]
-        runs = sum(1 for k in range(n) if states[k] != states[k - 1])
-        if len(starts) != 1 or runs > 3:
-            return None
-        cycle = math.fsum(durations)
-        green = math.fsum(d for d, s in zip(durations, states, strict=True) if s == "G")
-        yellow = math.fsum(d for d, s in zip(durations, states, strict=True) if s == "Y")
-        g0 = starts[0]
-        tls = c.trafficlight
-        phase = int(tls.getPhase(tls_id))
-        elapsed = durations[phase] - (float(tls.getNextSwitch(tls_id)) - self._t_s)
-        k, since = g0, 0.0
-        while k != phase:
-            since += durations[k]
-            k = (k + 1) % n
-        offset = (self._t_s - since - elapsed) % cycle
-        return SignalProgram(cycle_s=cycle, green_s=green, yellow_s=yellow, offset_s=round(offset, 6) % cycle)
-
-    def _junction_clear(self, c: Any, road: str, waiting_s: float) -> bool:
-        """On the approach to an all-way stop: whether SUMO's right of way gives the ego its turn.
-
-        While the ego waits (SUMO counts its waiting time), the link's ``isOpen`` is SUMO's own decision (it
-        includes the all-way stop's first-come-first-served order); before that, the junction is clear when no
-        foe vehicle approaches it.
-        """
-        if road not in self._stop_edges:
-            return True
-        links = c.vehicle.getNextLinks(EGO_ID)
-        if not links:
-            return True
-        _lane, _prio, is_open, has_foe, *_rest = links[0]
-        if waiting_s > 0.0:
-            return bool(is_open)
-        return not bool(has_foe)
-
     # --- traffic -------------------------------------------------------------------------------------------
 
     def departures(self) -> list[tuple[str, float]]:
         """(vehicle id, departure time [s]) of every background vehicle that entered so far, in order."""
-        return list(self._departures)
-
-
-def _rng_count(lane_count: int) -> int:
-    """SUMO's random streams: at least one per lane (SUMO's default 64 makes distant lanes share a stream, so
-    a different ego would perturb the random driver behaviour of traffic it never meets)."""
-    return max(64, 1 << math.ceil(math.log2(2 * lane_count)))
-
-
-def _read_departs(path: Path) -> dict[str, float] | None:
-    """The cached scheduled departures (vehicle id -> time [s]), ``None`` if missing or unreadable."""
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or not all(isinstance(t, float | int) for t in data.values()):
-        return None
-    return {str(k): float(t) for k, t in data.items()}
-
-
-def _checked_marker(args: list[str], net: SumoNetwork) -> Path | None:
-    """The marker file of a command line whose inputs passed the check (``None`` if an input is missing)."""
-    files: list[str] = []
-    for flag, value in itertools.pairwise(args):
-        if flag in ("--net-file", "--route-files", "--additional-files"):
-            files += value.split(",")
-    stats: list[tuple[str, int, int]] = []
-    for name in files:
-        try:
-            st = Path(name).stat()
-        except OSError:
-            return None
-        stats.append((name, st.st_size, st.st_mtime_ns))
-    return net.folder / f".checked-{_digest({'args': args[1:], 'files': stats})}"
-
-
-def _digest(data: object) -> str:
-    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:12]
+        return list(self._traffic.departures)

@@ -27,6 +27,12 @@ MAX_SPEED_LIMIT_MPS = 40.0
 """Largest speed limit accepted (about 89 mph); anything above is treated as a typo [m/s]."""
 MAX_GRADE = 0.15
 """Largest absolute segment grade accepted (15 %); steeper is not a road a car can follow."""
+SIMULATION_STEP_S = 0.1
+"""The simulation step of every backend (``RunSpec.step_length_s``): the controller's period is a multiple of it [s]."""
+DEFAULT_CONTROL_PERIOD_S = 0.1
+"""Default period of the controller (``[controller] control_period_s``): one call per simulation step [s]."""
+PERIOD_TOLERANCE_S = 1e-9
+"""How far a control period may be from a whole number of simulation steps [s]."""
 
 
 class _Model(BaseModel):
@@ -140,6 +146,12 @@ class ControllerSpec(_Model):
     comfort_decel_mps2: float = Field(default=2.0, gt=0, le=8, description="Comfort deceleration [m/s^2].")
     jerk_limit_mps3: float = Field(default=2.0, gt=0, le=20, description="Comfort jerk limit [m/s^3].")
     fuel_model: str = Field(default="paper", description="Fuel model used as the optimiser's cost.")
+    control_period_s: float = Field(
+        default=DEFAULT_CONTROL_PERIOD_S,
+        gt=0,
+        le=10,
+        description="Period of the controller, a whole number of simulation steps [s].",
+    )
 
 
 class Scenario(_Model):
@@ -160,8 +172,14 @@ class Scenario(_Model):
         return math.fsum(seg.length_m for seg in self.route.segments)
 
     def fingerprint(self) -> str:
-        """A stable hash of the scenario's content (for caches); independent of the process."""
-        blob = json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()
+        """A stable hash of the scenario's content (for caches); independent of the process.
+
+        A control period at its default is left out, so the scenarios written before the key existed keep their
+        fingerprint (and their cached SUMO networks)."""
+        data = self.model_dump(mode="json")
+        if self.controller.control_period_s == DEFAULT_CONTROL_PERIOD_S:
+            del data["controller"]["control_period_s"]
+        blob = json.dumps(data, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
 
     def with_traffic(self, traffic: TrafficSpec | None) -> Scenario:
@@ -305,6 +323,14 @@ def _check_layout(file: str, sc: Scenario) -> None:
             "controller.comfort_decel_mps2",
             f"{sc.controller.comfort_decel_mps2:g} m/s^2 exceeds the vehicle's brake limit {brake:g} m/s^2",
         )
+    period = sc.controller.control_period_s
+    if control_steps(period, SIMULATION_STEP_S) is None:
+        raise ScenarioError(
+            file,
+            "controller.control_period_s",
+            f"{period:g} s is not a whole number of simulation steps of {SIMULATION_STEP_S:g} s "
+            f"(e.g. {SIMULATION_STEP_S:g}, {2 * SIMULATION_STEP_S:g}, {3 * SIMULATION_STEP_S:g} s)",
+        )
     from ecodrive.vehicle.fuel import FUEL_MODELS
 
     if sc.controller.fuel_model not in FUEL_MODELS:
@@ -313,6 +339,17 @@ def _check_layout(file: str, sc: Scenario) -> None:
         raise ScenarioError(
             file, "controller.fuel_model", f"unknown fuel model {sc.controller.fuel_model!r}{hint}"
         )
+
+
+def control_steps(control_period_s: float, step_length_s: float) -> int | None:
+    """How many simulation steps of ``step_length_s`` make one control period (``None`` unless a whole number
+    k >= 1 of them, within :data:`PERIOD_TOLERANCE_S`)."""
+    if not (math.isfinite(control_period_s) and math.isfinite(step_length_s) and step_length_s > 0):
+        return None
+    k = round(control_period_s / step_length_s)
+    if k < 1 or abs(control_period_s - k * step_length_s) > PERIOD_TOLERANCE_S:
+        return None
+    return k
 
 
 def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:

@@ -14,7 +14,7 @@ from typing import Literal, Protocol
 from ecodrive.cases import GlosaOptions
 from ecodrive.control.types import SignalProgram, SignalState
 from ecodrive.route import Route
-from ecodrive.scenario import Scenario
+from ecodrive.scenario import SIMULATION_STEP_S, Scenario
 from ecodrive.vehicle.params import VehicleParams
 
 EGO_ID = "ego"
@@ -36,7 +36,7 @@ class RunSpec:
     """For a SUMO-driven ego: SUMO's car-following model (e.g. ``"CACC"``); ``None`` = SUMO's default (Krauss)."""
     glosa: GlosaOptions | None = None
     """For a SUMO-driven ego: equip it with SUMO's GLOSA device."""
-    step_length_s: float = 0.1
+    step_length_s: float = SIMULATION_STEP_S
     """Simulation step [s]."""
     sensor_range_m: float = 150.0
     """Range of the ego's perception of the vehicles around it [m]."""

@@ -1,13 +1,15 @@
 """The closed loop: scenario + case + backend + seed -> trace and summary.
 
 The runner is the only place where a backend, the controller and the vehicle meet. Each control step it reads the
-backend's ground truth, turns it into the controller's :class:`Observation` (through the V2X layer), asks the
-controller for a command, integrates ecodrive's own longitudinal dynamics with the powertrain limits, and imposes the
-resulting speed in the backend.
+backend's ground truth, turns it into the controller's :class:`Observation` (through the V2X layer, see
+:mod:`ecodrive.sim.observe`), asks the controller for a command, integrates ecodrive's own longitudinal dynamics
+with the powertrain limits, and imposes the resulting speed in the backend.
 
-The ego's camera reads the state of the next traffic light within ``camera_range_m`` (``CAMERA_RANGE_M`` by
-default) from the backend's ground truth (``Observation.perceived_signal``): the controller checks SPaT against
-it and falls back on it. A backend that fails (raises anything but a ``SimulationError``) fails the run with a
+The controller runs every ``[controller] control_period_s`` (a whole number k of simulation steps, 1 by default):
+in between, its last acceleration target is held (a lane change is requested only on the step that decided it)
+while ecodrive's dynamics still integrate, and the trace still records, every simulation step.
+
+A backend that fails (raises anything but a ``SimulationError``) fails the run with a
 ``SimulationError`` naming the backend, the call, the time and the ego's position.
 """
 
@@ -20,33 +22,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-import numpy as np
-
 from ecodrive.atomic import write_json
 from ecodrive.cases import Case, GlosaOptions
 from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.supervisor import ControllerConfig, HighLevelController, MandatoryStop, ModeLogEntry
-from ecodrive.control.types import (
-    Neighbour,
-    Observation,
-    PerceivedSignal,
-    SignalAhead,
-    StopSignAhead,
-)
+from ecodrive.control.types import Command, Observation
 from ecodrive.errors import SimulationError, UsageError
 from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
 from ecodrive.route import Route
-from ecodrive.scenario import Scenario
-from ecodrive.sim.backend import Backend, EgoControl, EgoView, OtherVehicle, RunSpec
-from ecodrive.sim.v2x import (
-    SpatFaults,
-    V2VChannel,
-    V2VChannelParams,
-    V2VMessage,
-    lead_from_view,
-    spat_from_views,
-)
+from ecodrive.scenario import Scenario, control_steps
+from ecodrive.sim.backend import Backend, EgoControl, EgoView, RunSpec
+from ecodrive.sim.observe import CAMERA_RANGE_M, ObservationBuilder
+from ecodrive.sim.v2x import SpatFaults, V2VChannel, V2VChannelParams
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams, vehicle_from_spec
@@ -57,10 +45,6 @@ MAX_WAIT_FOR_ENTRY_S = 900.0
 """A run fails if the ego has not entered the network this long after its departure time [s]."""
 MAX_TRIP_S = 3600.0
 """A run fails if the ego has not finished this long after entering [s]."""
-CAMERA_RANGE_M = 80.0
-"""Range within which the ego's camera reads the state of the next traffic light. An assumption in the middle of
-the 60-100 m over which front cameras recognise traffic lights; with less, the SPaT fallback brakes earlier
-(it stays able to stop at a light out of view), it is not less safe [m]."""
 
 T = TypeVar("T")
 
@@ -86,7 +70,7 @@ def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s:
     """The controller parameters a scenario asks for."""
     c = scenario.controller
     return ControllerParams(
-        control_period_s=step_length_s,
+        control_period_s=c.control_period_s,
         comfort_accel_mps2=c.comfort_accel_mps2,
         comfort_decel_mps2=c.comfort_decel_mps2,
         jerk_limit_mps3=c.jerk_limit_mps3,
@@ -126,92 +110,6 @@ def make_backend(name: str) -> Backend:
 
         return SumoBackend()
     raise UsageError(f"unknown backend {name!r} (known: sumo, kinematic)")
-
-
-def _neighbour(o: OtherVehicle | None) -> Neighbour | None:
-    return None if o is None else Neighbour(o.id, o.gap_m, o.speed_mps)
-
-
-class ObservationBuilder:
-    """Turns the backend's ground truth into the controller's :class:`Observation`: the lead within sensor range,
-    its acceleration over the V2V channel (latency, loss), SPaT within V2I range (with its faults), the next
-    signal and STOP sign from the map, the next light's state within camera range."""
-
-    def __init__(
-        self,
-        route: Route,
-        params: ControllerParams,
-        channel: V2VChannel | None = None,
-        spat_faults: SpatFaults | None = None,
-        seed: int = 0,
-        camera_range_m: float = CAMERA_RANGE_M,
-    ) -> None:
-        if not camera_range_m >= 0.0:
-            raise ValueError(f"camera_range_m must be >= 0, got {camera_range_m!r}")
-        self.route = route
-        self.params = params
-        self.channel = channel or V2VChannel(V2VChannelParams(), seed=seed)
-        self.spat_faults = spat_faults
-        self.camera_range_m = camera_range_m
-        """The camera reads the next light's state within this distance of its stop line [m]."""
-        self._rng = np.random.default_rng(seed + 7919)
-        self._faults = spat_faults if spat_faults is not None else SpatFaults()
-        self._route_length_m = route.length_m
-
-    def build(self, view: EgoView) -> Observation:
-        """The observation of one step."""
-        route, params = self.route, self.params
-        t, s = view.t_s, view.s_m
-        lead = None
-        o = view.lead
-        if o is not None and o.gap_m <= params.sensor_range_m:
-            if o.v2v:
-                if o.gap_m <= params.v2v_range_m:
-                    self.channel.send(V2VMessage(o.id, t, o.speed_mps, o.accel_mps2))
-                lead = lead_from_view(o, self.channel.receive(o.id, t), t)
-            else:
-                lead = lead_from_view(o, None, t)
-        stop = route.next_stop_sign(s - 0.5)
-        stop_ahead = StopSignAhead(stop.id, stop.position_m - s) if stop is not None else None
-        n_lanes = route.lanes_per_direction
-        signals = view.signals
-        spat = (
-            spat_from_views(signals, t, params.spat_range_m, faults=self._faults, rng=self._rng)
-            if signals
-            else ()
-        )
-        nxt = route.next_speed_limit(s)
-        sig = route.next_signal(s)
-        seen = None
-        if signals and 0.0 <= signals[0].distance_m <= self.camera_range_m:
-            first = signals[0]
-            seen = PerceivedSignal(first.signal_id, first.state, first.distance_m)
-        lane = view.lane_index
-        return Observation(
-            next_speed_limit_mps=nxt[1] if nxt else None,
-            next_speed_limit_distance_m=(nxt[0] - s) if nxt else math.inf,
-            t_s=t,
-            s_m=s,
-            speed_mps=view.speed_mps,
-            accel_mps2=view.accel_mps2,
-            lane_index=lane,
-            n_lanes=n_lanes,
-            speed_limit_mps=route.speed_limit_at(s),
-            grade_rad=route.grade_at(s),
-            route_length_m=self._route_length_m,
-            lead=lead,
-            spat=spat,
-            next_stop_sign=stop_ahead,
-            junction_clear=view.junction_clear,
-            left_leader=_neighbour(view.left_leader),
-            left_follower=_neighbour(view.left_follower),
-            right_leader=_neighbour(view.right_leader),
-            right_follower=_neighbour(view.right_follower),
-            lane_change_allowed_left=lane < n_lanes - 1,
-            lane_change_allowed_right=lane > 0,
-            next_signal=SignalAhead(sig.id, sig.position_m - s) if sig is not None else None,
-            perceived_signal=seen,
-        )
 
 
 def build_controller(
@@ -368,6 +266,12 @@ def run_case(
         max_time_s=scenario.ego.depart_s + MAX_WAIT_FOR_ENTRY_S + MAX_TRIP_S,
     )
     dt = spec.step_length_s
+    steps_per_control = control_steps(scenario.controller.control_period_s, dt)
+    if steps_per_control is None:
+        raise UsageError(
+            f"the control period {scenario.controller.control_period_s:g} s is not a whole number of "
+            f"simulation steps of {dt:g} s"
+        )
     params = controller_params(scenario, vehicle, dt)
     fuel: FuelModel = get_fuel_model(fuel_model, vehicle)
     controller: HighLevelController | None = None
@@ -389,6 +293,8 @@ def run_case(
         _backend_call(be, "start", None, be.start, spec)
         a_prev = 0.0
         t_enter: float | None = None
+        entered_steps = 0  # steps since the ego entered: the controller runs on every steps_per_control-th
+        cmd: Command | None = None  # the controller's latest command, held until it runs again
         while True:
             view = _backend_call(be, "read", last, be.read)
             last = view
@@ -418,10 +324,14 @@ def run_case(
             obs = None
             override = False
             if controller is not None:
-                obs = observer.build(view)
-                cmd = controller.step(obs)
+                lane_change = 0
+                if cmd is None or entered_steps % steps_per_control == 0:
+                    obs = observer.build(view)
+                    cmd = controller.step(obs)
+                    lane_change = cmd.lane_change  # a lane change is requested once, where it was decided
+                # between two control steps the acceleration target is held; the dynamics integrate every step
                 _, v_new, a = dynamics.step(vehicle, view.s_m, view.speed_mps, cmd.accel_mps2, grade, dt)
-                control = EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction)
+                control = EgoControl(v_new, a, lane_change, cmd.cross_junction)
                 _backend_call(be, "apply", view, be.apply, control)
                 mode = cmd.mode
                 info = cmd.info
@@ -438,6 +348,7 @@ def run_case(
             rate = float(fuel_rate(float(v_mid), float(a), sin(grade), cos(grade), fuel_p))
             trace.append(_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
             a_prev = a
+            entered_steps += 1
             _backend_call(be, "advance", view, be.advance)
         departures = _backend_call(be, "departures", last, be.departures)
         failed = False

@@ -135,12 +135,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         glosa=glosa,
     )
     result.write(args.out)
+    result.plot(args.out / "run.png")
     s = result.summary
     hb = f", HBEFA4 {s['fuel_g_hbefa']:.2f} g" if s.get("fuel_g_hbefa") is not None else ""
     print(
         f"{case.name} on {sc.name} ({s['backend']}, seed {s['seed']}): fuel {s['fuel_g']:.2f} g{hb}, "
         f"travel time {s['travel_time_s']:.1f} s, stops {s['stops']}, collisions {s['collisions']}, "
-        f"red-light violations {s['red_light_violations']}; wrote {args.out}/summary.json and trajectory.csv"
+        f"red-light violations {s['red_light_violations']}; wrote {args.out}/summary.json, trajectory.csv "
+        "and run.png"
     )
     return 0
 

@@ -101,4 +101,5 @@ def test_cli_simulate_kinematic(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert (out / "summary.json").is_file() and (out / "trajectory.csv").is_file()
-    assert "fuel" in proc.stdout
+    assert (out / "run.png").read_bytes().startswith(b"\x89PNG") and (out / "run.png").stat().st_size > 20_000
+    assert "fuel" in proc.stdout and "run.png" in proc.stdout

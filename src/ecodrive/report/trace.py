@@ -1,4 +1,4 @@
-"""The per-step trace of a run: one row per control step, with units in the column names."""
+"""The per-step trace of a run: one row per simulation step, with units in the column names."""
 
 from __future__ import annotations
 

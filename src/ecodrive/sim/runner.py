@@ -20,7 +20,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
+
+import pandas as pd
 
 from ecodrive.atomic import write_json
 from ecodrive.cases import Case, GlosaOptions
@@ -38,6 +40,9 @@ from ecodrive.sim.v2x import SpatFaults, V2VChannel, V2VChannelParams
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams, vehicle_from_spec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 END_TOLERANCE_M = 1.0
 """The run ends when the ego has stopped within this distance of the route's end (or left the network) [m]."""
@@ -57,6 +62,8 @@ class RunResult:
     trace: Trace
     mode_log: list[ModeLogEntry] = field(default_factory=list)
     departures: list[tuple[str, float]] = field(default_factory=list)
+    route: Route | None = None
+    """The route the run drove (its signals and STOP signs are drawn by :meth:`plot`)."""
 
     def write(self, out_dir: str | Path) -> None:
         """Write ``summary.json`` and ``trajectory.csv`` (atomically) into ``out_dir``."""
@@ -64,6 +71,31 @@ class RunResult:
         out.mkdir(parents=True, exist_ok=True)
         self.trace.to_csv(out / "trajectory.csv")
         write_json(out / "summary.json", self.summary)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The trace as a DataFrame (the columns of ``trajectory.csv``), as ``self.trace.to_pandas()``."""
+        return self.trace.to_pandas()
+
+    def plot(self, path: str | Path | None = None) -> Figure:
+        """The run's figure (:func:`ecodrive.report.run_figure.run_figure`): speed, reference and speed limit
+        against distance and time, the signals and STOP signs, the signal states and the active mode. With
+        ``path``, also written there as a PNG (atomically). Returns the matplotlib Figure."""
+        from ecodrive.report.run_figure import plot_run
+
+        return plot_run(self.to_pandas(), self.route, path, title=_run_title(self.summary))
+
+
+def _run_title(summary: dict[str, Any]) -> str:
+    """The title of a run's figure, e.g. ``v2i on arlington (kinematic, seed 42): fuel 325.5 g, travel time 487.2 s``."""
+    title = f"{summary.get('case', 'run')} on {summary.get('scenario', '?')}"
+    if "backend" in summary:
+        title += f" ({summary['backend']}, seed {summary.get('seed', '?')})"
+    facts = []
+    if isinstance(summary.get("fuel_g"), int | float):
+        facts.append(f"fuel {summary['fuel_g']:.1f} g")
+    if isinstance(summary.get("travel_time_s"), int | float):
+        facts.append(f"travel time {summary['travel_time_s']:.1f} s")
+    return title + (": " + ", ".join(facts) if facts else "")
 
 
 def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s: float) -> ControllerParams:
@@ -384,4 +416,4 @@ def run_case(
     if spec.glosa is not None:
         summary["glosa_range_m"] = spec.glosa.range_m
         summary["glosa_min_speed_mps"] = spec.glosa.min_speed_mps
-    return RunResult(summary=summary, trace=trace, mode_log=log, departures=departures)
+    return RunResult(summary=summary, trace=trace, mode_log=log, departures=departures, route=route)

@@ -7,13 +7,15 @@ top of the panel, the state of the next traffic light ahead (the trace's ``signa
 Along the bottom of both panels a coloured band shows the active mode (the trace's ``mode``).
 
 :func:`run_figure` takes the run's trace as a DataFrame (the columns of
-:data:`ecodrive.report.trace.TRACE_COLUMNS`) and the Route; :func:`plot_run` also saves a PNG atomically.
+:data:`ecodrive.report.trace.TRACE_COLUMNS`) and the Route; :func:`plot_run` also saves a PNG atomically;
+:func:`run_title` is the title from the run's summary. ``ecodrive.sim.runner.RunResult.plot`` calls them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -249,3 +251,17 @@ def plot_run(
     if path is not None:
         save_png_atomically(fig, path)
     return fig
+
+
+def run_title(summary: Mapping[str, Any]) -> str:
+    """The title of a run's figure from its summary, e.g. ``v2i on arlington (kinematic, seed 42): fuel 325.5 g,
+    travel time 487.2 s``."""
+    title = f"{summary.get('case', 'run')} on {summary.get('scenario', '?')}"
+    if "backend" in summary:
+        title += f" ({summary['backend']}, seed {summary.get('seed', '?')})"
+    facts = []
+    if isinstance(summary.get("fuel_g"), int | float):
+        facts.append(f"fuel {summary['fuel_g']:.1f} g")
+    if isinstance(summary.get("travel_time_s"), int | float):
+        facts.append(f"travel time {summary['travel_time_s']:.1f} s")
+    return title + (": " + ", ".join(facts) if facts else "")

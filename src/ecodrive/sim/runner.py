@@ -28,7 +28,7 @@ from ecodrive.atomic import write_json
 from ecodrive.cases import Case, GlosaOptions
 from ecodrive.control.modes.base import ControllerParams
 from ecodrive.control.supervisor import ControllerConfig, HighLevelController, MandatoryStop, ModeLogEntry
-from ecodrive.control.types import Command, Observation
+from ecodrive.control.types import Command
 from ecodrive.errors import SimulationError, UsageError
 from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
@@ -36,6 +36,7 @@ from ecodrive.route import Route
 from ecodrive.scenario import Scenario, control_steps
 from ecodrive.sim.backend import Backend, EgoControl, EgoView, RunSpec
 from ecodrive.sim.observe import CAMERA_RANGE_M, ObservationBuilder
+from ecodrive.sim.record import trace_row
 from ecodrive.sim.v2x import SpatFaults, V2VChannel, V2VChannelParams
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
@@ -62,7 +63,7 @@ class RunResult:
     trace: Trace
     mode_log: list[ModeLogEntry] = field(default_factory=list)
     departures: list[tuple[str, float]] = field(default_factory=list)
-    route: Route | None = None
+    route: Route | None = field(default=None, compare=False, repr=False)
     """The route the run drove (its signals and STOP signs are drawn by :meth:`plot`)."""
 
     def write(self, out_dir: str | Path) -> None:
@@ -80,22 +81,9 @@ class RunResult:
         """The run's figure (:func:`ecodrive.report.run_figure.run_figure`): speed, reference and speed limit
         against distance and time, the signals and STOP signs, the signal states and the active mode. With
         ``path``, also written there as a PNG (atomically). Returns the matplotlib Figure."""
-        from ecodrive.report.run_figure import plot_run
+        from ecodrive.report.run_figure import plot_run, run_title
 
-        return plot_run(self.to_pandas(), self.route, path, title=_run_title(self.summary))
-
-
-def _run_title(summary: dict[str, Any]) -> str:
-    """The title of a run's figure, e.g. ``v2i on arlington (kinematic, seed 42): fuel 325.5 g, travel time 487.2 s``."""
-    title = f"{summary.get('case', 'run')} on {summary.get('scenario', '?')}"
-    if "backend" in summary:
-        title += f" ({summary['backend']}, seed {summary.get('seed', '?')})"
-    facts = []
-    if isinstance(summary.get("fuel_g"), int | float):
-        facts.append(f"fuel {summary['fuel_g']:.1f} g")
-    if isinstance(summary.get("travel_time_s"), int | float):
-        facts.append(f"travel time {summary['travel_time_s']:.1f} s")
-    return title + (": " + ", ".join(facts) if facts else "")
+        return plot_run(self.to_pandas(), self.route, path, title=run_title(self.summary))
 
 
 def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s: float) -> ControllerParams:
@@ -177,56 +165,6 @@ def build_controller(
     return HighLevelController(
         reference=profile, params=params, vehicle=vehicle, config=config, stops=tuple(stops)
     )
-
-
-def _row(
-    view: EgoView,
-    route: Route,
-    mode: str,
-    a: float,
-    a_prev: float,
-    dt: float,
-    fuel_rate: float,
-    v_ref: float,
-    obs: Observation | None,
-    override: bool,
-) -> dict[str, Any]:
-    nan = math.nan
-    s = view.s_m
-    lead = view.lead
-    sig = view.signals[0] if view.signals else None
-    if obs is not None:  # the map lookups the observation already made
-        speed_limit, grade = obs.speed_limit_mps, obs.grade_rad
-        stop_distance = obs.next_stop_sign.distance_m if obs.next_stop_sign is not None else nan
-    else:
-        speed_limit, grade = route.speed_limit_at(s), route.grade_at(s)
-        stop = route.next_stop_sign(s - 0.5)
-        stop_distance = (stop.position_m - s) if stop is not None else nan
-    hbefa = view.fuel_rate_hbefa_g_s
-    return {
-        "t_s": round(view.t_s, 6),
-        "s_m": s,
-        "lane": view.lane_index,
-        "v_mps": view.speed_mps,
-        "a_mps2": a,
-        "jerk_mps3": (a - a_prev) / dt,
-        "mode": mode,
-        "v_ref_mps": v_ref,
-        "speed_limit_mps": speed_limit,
-        "grade_rad": grade,
-        "lead_id": lead.id if lead else "",
-        "gap_m": lead.gap_m if lead else nan,
-        "lead_speed_mps": lead.speed_mps if lead else nan,
-        "lead_accel_mps2": lead.accel_mps2 if lead else nan,
-        "signal_id": sig.signal_id if sig else "",
-        "signal_distance_m": sig.distance_m if sig else nan,
-        "signal_state": sig.state if sig else "",
-        "signal_time_to_switch_s": (sig.next_switch_s - view.t_s) if sig else nan,
-        "stop_sign_distance_m": stop_distance,
-        "fuel_rate_g_s": fuel_rate,
-        "fuel_rate_hbefa_g_s": hbefa if hbefa is not None else nan,
-        "safety_override": override,
-    }
 
 
 def _where(view: EgoView | None) -> str:
@@ -378,7 +316,7 @@ def run_case(
                 v_ref = math.nan
                 v_mid = view.speed_mps
             rate = float(fuel_rate(float(v_mid), float(a), sin(grade), cos(grade), fuel_p))
-            trace.append(_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
+            trace.append(trace_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
             a_prev = a
             entered_steps += 1
             _backend_call(be, "advance", view, be.advance)

@@ -17,7 +17,8 @@ from ecodrive.route import Route, Signal, StopSign
 from ecodrive.scenario import Scenario, load_scenario
 from ecodrive.sim.backend import EgoControl, RunSpec
 from ecodrive.sim.kinematic import KinematicBackend
-from ecodrive.sim.runner import ObservationBuilder, build_controller, controller_params
+from ecodrive.sim.observe import ObservationBuilder
+from ecodrive.sim.runner import build_controller, controller_params
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.params import vehicle_from_spec
 from tests.control.test_supervisor_v2i import corridor

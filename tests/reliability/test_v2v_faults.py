@@ -9,10 +9,9 @@ import itertools
 import numpy as np
 import pytest
 
-from ecodrive.control.modes.base import Mode
 from ecodrive.control.modes.cacc import CaccMode, CaccParams
 from ecodrive.control.modes.eco_cacc import EcoCaccMode
-from ecodrive.control.types import LeadVehicle
+from ecodrive.control.types import LeadVehicle, Mode
 from ecodrive.sim.backend import OtherVehicle
 from ecodrive.sim.v2x import V2VChannel, V2VChannelParams, V2VMessage, lead_from_view
 from tests.v2v.harness import CONTROLLER, EGO_SPEED_MPS, VEHICLE, Controlled, Scripted, observation, simulate
@@ -51,7 +50,7 @@ def test_an_acceleration_older_than_the_limit_counts_as_missing(mode_name: str) 
         for k in range(60):
             t, gap = 0.1 * k, 25.0 - 0.05 * k
             lead = LeadVehicle("lead", gap, 19.5, accel, age_s)
-            out.append(mode.update(observation(20.0, lead, t_s=t)).accel_mps2)
+            out.append(mode.decide(observation(20.0, lead, t_s=t)).accel_mps2)
         return out
 
     stale, missing, fresh = commands(1.5, 1.0), commands(None, 0.0), commands(1.5, 0.1)

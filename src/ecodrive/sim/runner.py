@@ -1,13 +1,15 @@
 """The closed loop: scenario + case + backend + seed -> trace and summary.
 
 The runner is the only place where a backend, the controller and the vehicle meet. Each control step it reads the
-backend's ground truth, turns it into the controller's :class:`Observation` (through the V2X layer), asks the
-controller for a command, integrates ecodrive's own longitudinal dynamics with the powertrain limits, and imposes the
-resulting speed in the backend.
+backend's ground truth, turns it into the controller's :class:`Observation` (through the V2X layer, see
+:mod:`ecodrive.sim.observe`), asks the controller for a command, integrates ecodrive's own longitudinal dynamics
+with the powertrain limits, and imposes the resulting speed in the backend.
 
-The ego's camera reads the state of the next traffic light within ``camera_range_m`` (``CAMERA_RANGE_M`` by
-default) from the backend's ground truth (``Observation.perceived_signal``): the controller checks SPaT against
-it and falls back on it. A backend that fails (raises anything but a ``SimulationError``) fails the run with a
+The controller runs every ``[controller] control_period_s`` (a whole number k of simulation steps, 1 by default):
+in between, its last acceleration target is held (a lane change is requested only on the step that decided it)
+while ecodrive's dynamics still integrate, and the trace still records, every simulation step.
+
+A backend that fails (raises anything but a ``SimulationError``) fails the run with a
 ``SimulationError`` naming the backend, the call, the time and the ego's position.
 """
 
@@ -18,41 +20,32 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-import numpy as np
+import pandas as pd
 
 from ecodrive.atomic import write_json
 from ecodrive.cases import Case, GlosaOptions
 from ecodrive.control.controller import ControllerConfig, HighLevelController, ModeLogEntry
 from ecodrive.control.mandatory import MandatoryStop
 from ecodrive.control.modes.registry import ModeSettings, settings_from_overrides
-from ecodrive.control.types import (
-    ControllerParams,
-    Neighbour,
-    Observation,
-    PerceivedSignal,
-    SignalAhead,
-    StopSignAhead,
-)
+from ecodrive.control.types import Command, ControllerParams
 from ecodrive.defaults import STOPPED_SPEED_MPS
 from ecodrive.errors import ScenarioError, SimulationError, UsageError
 from ecodrive.report.metrics import summarise
 from ecodrive.report.trace import Trace
 from ecodrive.route import Route
-from ecodrive.scenario import Scenario
-from ecodrive.sim.backend import Backend, EgoControl, EgoView, OtherVehicle, RunSpec
-from ecodrive.sim.v2x import (
-    SpatFaults,
-    V2VChannel,
-    V2VChannelParams,
-    V2VMessage,
-    lead_from_view,
-    spat_from_views,
-)
+from ecodrive.scenario import Scenario, control_steps
+from ecodrive.sim.backend import Backend, EgoControl, EgoView, RunSpec
+from ecodrive.sim.observe import CAMERA_RANGE_M, ObservationBuilder
+from ecodrive.sim.record import trace_row
+from ecodrive.sim.v2x import SpatFaults, V2VChannel, V2VChannelParams
 from ecodrive.vehicle import dynamics
 from ecodrive.vehicle.fuel import DEFAULT_FUEL_MODEL, FuelModel, get_fuel_model
 from ecodrive.vehicle.params import VehicleParams, vehicle_from_spec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 END_TOLERANCE_M = 1.0
 """The run ends when the ego has stopped within this distance of the route's end (or left the network) [m]."""
@@ -60,10 +53,6 @@ MAX_WAIT_FOR_ENTRY_S = 900.0
 """A run fails if the ego has not entered the network this long after its departure time [s]."""
 MAX_TRIP_S = 3600.0
 """A run fails if the ego has not finished this long after entering [s]."""
-CAMERA_RANGE_M = 80.0
-"""Range within which the ego's camera reads the state of the next traffic light. An assumption in the middle of
-the 60-100 m over which front cameras recognise traffic lights; with less, the SPaT fallback brakes earlier
-(it stays able to stop at a light out of view), it is not less safe [m]."""
 
 T = TypeVar("T")
 
@@ -76,6 +65,8 @@ class RunResult:
     trace: Trace
     mode_log: list[ModeLogEntry] = field(default_factory=list)
     departures: list[tuple[str, float]] = field(default_factory=list)
+    route: Route | None = field(default=None, compare=False, repr=False)
+    """The route the run drove (its signals and STOP signs are drawn by :meth:`plot`)."""
 
     def write(self, out_dir: str | Path) -> None:
         """Write ``summary.json`` and ``trajectory.csv`` (atomically) into ``out_dir``."""
@@ -84,12 +75,24 @@ class RunResult:
         self.trace.to_csv(out / "trajectory.csv")
         write_json(out / "summary.json", self.summary)
 
+    def to_pandas(self) -> pd.DataFrame:
+        """The trace as a DataFrame (the columns of ``trajectory.csv``), as ``self.trace.to_pandas()``."""
+        return self.trace.to_pandas()
+
+    def plot(self, path: str | Path | None = None) -> Figure:
+        """The run's figure (:func:`ecodrive.report.run_figure.run_figure`): speed, reference and speed limit
+        against distance and time, the signals and STOP signs, the signal states and the active mode. With
+        ``path``, also written there as a PNG (atomically). Returns the matplotlib Figure."""
+        from ecodrive.report.run_figure import plot_run, run_title
+
+        return plot_run(self.to_pandas(), self.route, path, title=run_title(self.summary))
+
 
 def controller_params(scenario: Scenario, vehicle: VehicleParams, step_length_s: float) -> ControllerParams:
     """The controller parameters a scenario asks for."""
     c = scenario.controller
     return ControllerParams(
-        control_period_s=step_length_s,
+        control_period_s=c.control_period_s,
         comfort_accel_mps2=c.comfort_accel_mps2,
         comfort_decel_mps2=c.comfort_decel_mps2,
         jerk_limit_mps3=c.jerk_limit_mps3,
@@ -129,92 +132,6 @@ def make_backend(name: str) -> Backend:
 
         return SumoBackend()
     raise UsageError(f"unknown backend {name!r} (known: sumo, kinematic)")
-
-
-def _neighbour(o: OtherVehicle | None) -> Neighbour | None:
-    return None if o is None else Neighbour(o.id, o.gap_m, o.speed_mps)
-
-
-class ObservationBuilder:
-    """Turns the backend's ground truth into the controller's :class:`Observation`: the lead within sensor range,
-    its acceleration over the V2V channel (latency, loss), SPaT within V2I range (with its faults), the next
-    signal and STOP sign from the map, the next light's state within camera range."""
-
-    def __init__(
-        self,
-        route: Route,
-        params: ControllerParams,
-        channel: V2VChannel | None = None,
-        spat_faults: SpatFaults | None = None,
-        seed: int = 0,
-        camera_range_m: float = CAMERA_RANGE_M,
-    ) -> None:
-        if not camera_range_m >= 0.0:
-            raise ValueError(f"camera_range_m must be >= 0, got {camera_range_m!r}")
-        self.route = route
-        self.params = params
-        self.channel = channel or V2VChannel(V2VChannelParams(), seed=seed)
-        self.spat_faults = spat_faults
-        self.camera_range_m = camera_range_m
-        """The camera reads the next light's state within this distance of its stop line [m]."""
-        self._rng = np.random.default_rng(seed + 7919)
-        self._faults = spat_faults if spat_faults is not None else SpatFaults()
-        self._route_length_m = route.length_m
-
-    def build(self, view: EgoView) -> Observation:
-        """The observation of one step."""
-        route, params = self.route, self.params
-        t, s = view.t_s, view.s_m
-        lead = None
-        o = view.lead
-        if o is not None and o.gap_m <= params.sensor_range_m:
-            if o.v2v:
-                if o.gap_m <= params.v2v_range_m:
-                    self.channel.send(V2VMessage(o.id, t, o.speed_mps, o.accel_mps2))
-                lead = lead_from_view(o, self.channel.receive(o.id, t), t)
-            else:
-                lead = lead_from_view(o, None, t)
-        stop = route.next_stop_sign(s - 0.5)
-        stop_ahead = StopSignAhead(stop.id, stop.position_m - s) if stop is not None else None
-        n_lanes = route.lanes_per_direction
-        signals = view.signals
-        spat = (
-            spat_from_views(signals, t, params.spat_range_m, faults=self._faults, rng=self._rng)
-            if signals
-            else ()
-        )
-        nxt = route.next_speed_limit(s)
-        sig = route.next_signal(s)
-        seen = None
-        if signals and 0.0 <= signals[0].distance_m <= self.camera_range_m:
-            first = signals[0]
-            seen = PerceivedSignal(first.signal_id, first.state, first.distance_m)
-        lane = view.lane_index
-        return Observation(
-            next_speed_limit_mps=nxt[1] if nxt else None,
-            next_speed_limit_distance_m=(nxt[0] - s) if nxt else math.inf,
-            t_s=t,
-            s_m=s,
-            speed_mps=view.speed_mps,
-            accel_mps2=view.accel_mps2,
-            lane_index=lane,
-            n_lanes=n_lanes,
-            speed_limit_mps=route.speed_limit_at(s),
-            grade_rad=route.grade_at(s),
-            route_length_m=self._route_length_m,
-            lead=lead,
-            spat=spat,
-            next_stop_sign=stop_ahead,
-            junction_clear=view.junction_clear,
-            left_leader=_neighbour(view.left_leader),
-            left_follower=_neighbour(view.left_follower),
-            right_leader=_neighbour(view.right_leader),
-            right_follower=_neighbour(view.right_follower),
-            lane_change_allowed_left=lane < n_lanes - 1,
-            lane_change_allowed_right=lane > 0,
-            next_signal=SignalAhead(sig.id, sig.position_m - s) if sig is not None else None,
-            perceived_signal=seen,
-        )
 
 
 def scenario_mode_settings(scenario: Scenario) -> ModeSettings:
@@ -263,56 +180,6 @@ def build_controller(
     return HighLevelController(
         profile, params, vehicle, fuel, config=config, stops=tuple(stops), settings=settings
     )
-
-
-def _row(
-    view: EgoView,
-    route: Route,
-    mode: str,
-    a: float,
-    a_prev: float,
-    dt: float,
-    fuel_rate: float,
-    v_ref: float,
-    obs: Observation | None,
-    override: bool,
-) -> dict[str, Any]:
-    nan = math.nan
-    s = view.s_m
-    lead = view.lead
-    sig = view.signals[0] if view.signals else None
-    if obs is not None:  # the map lookups the observation already made
-        speed_limit, grade = obs.speed_limit_mps, obs.grade_rad
-        stop_distance = obs.next_stop_sign.distance_m if obs.next_stop_sign is not None else nan
-    else:
-        speed_limit, grade = route.speed_limit_at(s), route.grade_at(s)
-        stop = route.next_stop_sign(s - 0.5)
-        stop_distance = (stop.position_m - s) if stop is not None else nan
-    hbefa = view.fuel_rate_hbefa_g_s
-    return {
-        "t_s": round(view.t_s, 6),
-        "s_m": s,
-        "lane": view.lane_index,
-        "v_mps": view.speed_mps,
-        "a_mps2": a,
-        "jerk_mps3": (a - a_prev) / dt,
-        "mode": mode,
-        "v_ref_mps": v_ref,
-        "speed_limit_mps": speed_limit,
-        "grade_rad": grade,
-        "lead_id": lead.id if lead else "",
-        "gap_m": lead.gap_m if lead else nan,
-        "lead_speed_mps": lead.speed_mps if lead else nan,
-        "lead_accel_mps2": lead.accel_mps2 if lead else nan,
-        "signal_id": sig.signal_id if sig else "",
-        "signal_distance_m": sig.distance_m if sig else nan,
-        "signal_state": sig.state if sig else "",
-        "signal_time_to_switch_s": (sig.next_switch_s - view.t_s) if sig else nan,
-        "stop_sign_distance_m": stop_distance,
-        "fuel_rate_g_s": fuel_rate,
-        "fuel_rate_hbefa_g_s": hbefa if hbefa is not None else nan,
-        "safety_override": override,
-    }
 
 
 def _where(view: EgoView | None) -> str:
@@ -388,6 +255,12 @@ def run_case(
         max_time_s=scenario.ego.depart_s + MAX_WAIT_FOR_ENTRY_S + MAX_TRIP_S,
     )
     dt = spec.step_length_s
+    steps_per_control = control_steps(scenario.controller.control_period_s, dt)
+    if steps_per_control is None:
+        raise UsageError(
+            f"the control period {scenario.controller.control_period_s:g} s is not a whole number of "
+            f"simulation steps of {dt:g} s"
+        )
     params = controller_params(scenario, vehicle, dt)
     fuel: FuelModel = get_fuel_model(fuel_model, vehicle)
     controller: HighLevelController | None = None
@@ -409,6 +282,8 @@ def run_case(
         _backend_call(be, "start", None, be.start, spec)
         a_prev = 0.0
         t_enter: float | None = None
+        entered_steps = 0  # steps since the ego entered: the controller runs on every steps_per_control-th
+        cmd: Command | None = None  # the controller's latest command, held until it runs again
         while True:
             view = _backend_call(be, "read", last, be.read)
             last = view
@@ -446,10 +321,14 @@ def run_case(
             obs = None
             override = False
             if controller is not None:
-                obs = observer.build(view)
-                cmd = controller.step(obs)
+                lane_change = 0
+                if cmd is None or entered_steps % steps_per_control == 0:
+                    obs = observer.build(view)
+                    cmd = controller.step(obs)
+                    lane_change = cmd.lane_change  # a lane change is requested once, where it was decided
+                # between two control steps the acceleration target is held; the dynamics integrate every step
                 _, v_new, a = dynamics.step(vehicle, view.s_m, view.speed_mps, cmd.accel_mps2, grade, dt)
-                control = EgoControl(v_new, a, cmd.lane_change, cmd.cross_junction)
+                control = EgoControl(v_new, a, lane_change, cmd.cross_junction)
                 _backend_call(be, "apply", view, be.apply, control)
                 mode = cmd.mode
                 v_ref = cmd.v_ref_mps
@@ -463,8 +342,9 @@ def run_case(
                 v_ref = math.nan
                 v_mid = view.speed_mps
             rate = float(fuel_rate(float(v_mid), float(a), sin(grade), cos(grade), fuel_p))
-            trace.append(_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
+            trace.append(trace_row(view, route, mode, a, a_prev, dt, rate, v_ref, obs, override))
             a_prev = a
+            entered_steps += 1
             _backend_call(be, "advance", view, be.advance)
         departures = _backend_call(be, "departures", last, be.departures)
         failed = False
@@ -500,4 +380,4 @@ def run_case(
     if spec.glosa is not None:
         summary["glosa_range_m"] = spec.glosa.range_m
         summary["glosa_min_speed_mps"] = spec.glosa.min_speed_mps
-    return RunResult(summary=summary, trace=trace, mode_log=log, departures=departures)
+    return RunResult(summary=summary, trace=trace, mode_log=log, departures=departures, route=route)

@@ -15,8 +15,8 @@ DEFAULT_SEED = 42
 """The default traffic seed (also SUMO's seed and the seed of the V2V and SPaT loss draws) [-]."""
 
 DEFAULT_TIME_WEIGHT_G_PER_S = 1.5
-"""Time weight w [g/s] of the DP and of every mode that prices time (PaG, Eco-Approach, Eco-Stop,
-Eco-Departure), so they all trade fuel against time alike.
+"""Time weight w [g/s] of the DP and of every mode that prices time (Pass-at-Green, Eco-Stop, Eco-Departure),
+so they all trade fuel against time alike.
 
 On the flat, the minimiser of (fuel rate + w) / v for the midsize sedan (paper model) is 9.5 m/s with w = 0,
 15.6 m/s (35 mph) with w = 0.25 g/s, 20.1 m/s (45 mph, arlington's highest limit) with 0.62 g/s and 21.7 m/s

@@ -152,14 +152,11 @@ def test_architecture_doc_lists_the_same_layers() -> None:
     assert documented == [tuple(layer) for layer in LAYERS]
 
 
-def test_the_checker_finds_cycles_and_relative_imports() -> None:
+def test_the_checker_finds_cycles_and_relative_imports(tmp_path: Path) -> None:
     """The checker itself: a made-up cycle is found, a DAG passes, a relative import is refused."""
     assert find_cycle([("a", "b"), ("b", "c"), ("c", "a")]) == ["a", "b", "c", "a"]
     assert find_cycle([("a", "b"), ("b", "c"), ("a", "c")]) is None
     with pytest.raises(AssertionError, match="relative import"):
-        tmp = PACKAGE.parent / "_probe_relative_import.py"
-        try:
-            tmp.write_text("from . import x\n")
-            _imports(tmp)
-        finally:
-            tmp.unlink()
+        tmp = tmp_path / "probe.py"
+        tmp.write_text("from . import x\n")
+        _imports(tmp)

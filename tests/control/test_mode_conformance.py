@@ -112,19 +112,19 @@ def test_every_registered_mode_keeps_the_contract(
 
 
 @pytest.mark.parametrize("name", list(MODES))
-def test_two_instances_share_nothing(name: str) -> None:
-    """Driving one instance through a run of steps does not change what a second instance decides."""
+@settings(max_examples=20, derandomize=True, deadline=None)
+@given(first=situations(), others=st.lists(situations(), min_size=5, max_size=30))
+def test_two_instances_share_nothing(
+    name: str, first: tuple[Observation, ModeContext], others: list[tuple[Observation, ModeContext]]
+) -> None:
+    """Driving one instance through many situations does not change what a second instance decides."""
     deps = _deps()
     a, b = build_mode(name, deps), build_mode(name, deps)
-    lead = LeadVehicle("lead", 20.0, 8.0, 1.5, 0.1)
-    first = Observation(10.0, 100.0, 12.0, 0.0, 0, 2, 20.0, lead=lead, lane_change_allowed_left=True)
-    ctx = ModeContext(reference_speed_mps=15.0, lead_verdict=LeadVerdict.SLOW)
-    alone = b.decide(first, ctx)
+    alone = b.decide(*first)
     b.reset()
-    for k in range(50):
-        lead_k = LeadVehicle("lead", 20.0 - 0.1 * k, 8.0 + math.sin(k), 3.0 * math.cos(k), 0.1)
-        a.decide(Observation(10.0 + 0.1 * k, 100.0 + k, 12.0, 0.5, 0, 2, 20.0, lead=lead_k), ctx)
-    assert b.decide(first, ctx) == alone
+    for obs, ctx in others:
+        a.decide(obs, ctx)
+    assert b.decide(*first) == alone
 
 
 def test_unknown_mode_name_is_refused_with_a_hint() -> None:

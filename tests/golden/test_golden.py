@@ -10,10 +10,14 @@ import pytest
 
 from tests.golden.runs import GOLDEN_RUNS, compute, differences, load_golden
 
-pytestmark = pytest.mark.sumo
 
-
-@pytest.mark.parametrize("run", GOLDEN_RUNS, ids=lambda r: r.name)
+@pytest.mark.parametrize(
+    "run",
+    [
+        pytest.param(r, id=r.name, marks=[pytest.mark.sumo] if r.backend == "sumo" else [])
+        for r in GOLDEN_RUNS
+    ],
+)
 def test_golden_run_identical(run) -> None:
     golden = load_golden()
     assert run.name in golden, (

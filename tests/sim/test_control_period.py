@@ -80,3 +80,25 @@ def test_a_period_that_is_not_a_whole_number_of_steps_is_refused_on_one_line(per
 )
 def test_control_steps(period: float, steps: int | None) -> None:
     assert control_steps(period, 0.1) == steps
+
+
+def test_the_lead_broadcasts_every_simulation_step_whatever_the_control_period() -> None:
+    """Between two control steps the observation is not built, but the lead's V2V messages still go onto the
+    channel every 0.1 s: the controller receives a message at most one step (plus latency) old."""
+    from ecodrive.control.types import ControllerParams
+    from ecodrive.route import Route
+    from ecodrive.scenario import load_scenario
+    from ecodrive.sim.backend import EgoView, OtherVehicle
+    from ecodrive.sim.observe import ObservationBuilder
+
+    route = Route.from_scenario(load_scenario("arlington"))
+    obs_builder = ObservationBuilder(route, ControllerParams(control_period_s=0.3), seed=1)
+    lead = OtherVehicle("lead", 30.0, 15.0, 0.5, True)
+    for k in range(6):
+        view = EgoView(t_s=10.0 + 0.1 * k, entered=True, arrived=False, s_m=100.0, speed_mps=15.0, lead=lead)
+        if k % 3 == 0:
+            obs = obs_builder.build(view)
+        else:
+            obs_builder.broadcast(view)
+    assert obs_builder.channel.sent_count == 6
+    assert obs.lead is not None and obs.lead.v2v_age_s == pytest.approx(0.1)

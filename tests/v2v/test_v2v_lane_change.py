@@ -133,3 +133,29 @@ def test_lane_change_mode_gives_up_after_max_duration() -> None:
 def test_begin_rejects_a_bad_direction() -> None:
     with pytest.raises(ValueError, match="direction"):
         LaneChangeMode(CONTROLLER, VEHICLE).begin(2, observation())
+
+
+def test_decide_starts_a_change_only_behind_an_erratic_or_slow_lead_outside_the_intersection_zone() -> None:
+    """The Lane Change mode's own start rule: a verdict, a free target lane, no signal or STOP sign within 80 m."""
+    from ecodrive.control.types import LeadVerdict, ModeContext, SpatMessage, StopSignAhead
+
+    free = observation(lead=SLOW_LEAD)
+    for verdict, starts in (
+        (LeadVerdict.NORMAL, False),
+        (LeadVerdict.SLOW, True),
+        (LeadVerdict.ERRATIC, True),
+    ):
+        mode = LaneChangeMode(CONTROLLER, VEHICLE)
+        d = mode.decide(free, ModeContext(reference_speed_mps=20.0, lead_verdict=verdict))
+        assert d.applies is starts and d.lane_change == (+1 if starts else 0), verdict
+    near_signal = observation(lead=SLOW_LEAD, spat=(SpatMessage("tl", 60.0, "G", 30.0, 30.0),))
+    near_sign = observation(lead=SLOW_LEAD, next_stop_sign=StopSignAhead("stop", 70.0))
+    just_past = observation(lead=SLOW_LEAD, next_stop_sign=StopSignAhead("stop", -3.0))
+    for obs in (near_signal, near_sign, just_past):
+        mode = LaneChangeMode(CONTROLLER, VEHICLE)
+        assert not mode.decide(
+            obs, ModeContext(reference_speed_mps=20.0, lead_verdict=LeadVerdict.SLOW)
+        ).applies
+    far_sign = observation(lead=SLOW_LEAD, next_stop_sign=StopSignAhead("stop", 120.0))
+    mode = LaneChangeMode(CONTROLLER, VEHICLE)
+    assert mode.decide(far_sign, ModeContext(reference_speed_mps=20.0, lead_verdict=LeadVerdict.SLOW)).applies

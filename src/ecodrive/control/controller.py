@@ -99,9 +99,8 @@ class HighLevelController:
         self.vehicle = vehicle
         self.fuel_model = fuel_model
         self.config = config if config is not None else ControllerConfig()
-        self.settings = (
-            settings if settings is not None else ModeSettings().with_time_weight(params.time_weight_g_per_s)
-        )
+        # one time weight: the modes that price time use ControllerParams' (the scenario's, as the DP)
+        self.settings = (settings or ModeSettings()).with_time_weight(params.time_weight_g_per_s)
         cfg, s = self.config, self.settings
         deps = ModeDeps(params, vehicle, reference, fuel_model, s)
         self.modes: dict[str, Mode] = {name: build_mode(name, deps) for name in MODES}

@@ -37,6 +37,10 @@ MIN_LIMIT_ROOM_M = 0.05
 """Smallest distance to a lower limit the braking for it divides by [m]."""
 
 
+def _no_commit(self: object, accel_mps2: float) -> None:
+    """A filter that keeps no state across steps."""
+
+
 @dataclass(slots=True)
 class LimitedCommand:
     """The command as it passes through the chain."""
@@ -140,8 +144,7 @@ class GreenConfirmCap:
             cmd.accel_mps2 = a
             cmd.reason = f"{cmd.reason}; ready to stop if the announced green does not come"
 
-    def committed(self, accel_mps2: float) -> None:
-        pass
+    committed = _no_commit
 
 
 class MapSpeedLimit:
@@ -173,8 +176,7 @@ class MapSpeedLimit:
                 a = min(a, max(a_req, (v_next - v) / dt))
         cmd.accel_mps2 = a
 
-    def committed(self, accel_mps2: float) -> None:
-        pass
+    committed = _no_commit
 
 
 class RedLightGuard:
@@ -203,8 +205,7 @@ class RedLightGuard:
             cmd.accel_mps2 = a_red
             cmd.reason = f"the camera sees {seen.signal_id} red: stopping before the line"
 
-    def committed(self, accel_mps2: float) -> None:
-        pass
+    committed = _no_commit
 
 
 class SafetyFilter:
@@ -228,8 +229,7 @@ class SafetyFilter:
             cmd.safety_override = True
         cmd.accel_mps2 = safe.accel_mps2
 
-    def committed(self, accel_mps2: float) -> None:
-        pass
+    committed = _no_commit
 
 
 class LimitChain:
@@ -237,14 +237,17 @@ class LimitChain:
 
     def __init__(self, filters: list[LimitFilter]) -> None:
         self.filters = filters
+        self._apply = [f.apply for f in filters]
+        self._committed = [f.committed for f in filters if type(f).committed is not _no_commit]
 
     def reset(self) -> None:
         for f in self.filters:
             f.reset()
 
     def apply(self, obs: Observation, cmd: LimitedCommand) -> LimitedCommand:
-        for f in self.filters:
-            f.apply(obs, cmd)
-        for f in self.filters:
-            f.committed(cmd.accel_mps2)
+        for apply in self._apply:
+            apply(obs, cmd)
+        a = cmd.accel_mps2
+        for committed in self._committed:
+            committed(a)
         return cmd

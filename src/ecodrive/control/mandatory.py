@@ -28,7 +28,9 @@ TERMINAL_LAW_M = 1.0
 MIN_HORIZON_M = 0.01
 """Shortest preview horizon handed to Eco-Cruise [m]."""
 CROSSING_CLEARED_M = 5.0
-"""A STOP sign's junction counts as crossed once the front is this far past its line [m]."""
+"""A STOP sign's junction counts as crossed once the front is this far past its line [m]. The runner's map
+(``sim.observe``) reports a STOP sign until the front is 0.5 m past it, so in closed loop the crossing ends there,
+when the sign leaves the observation."""
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,7 @@ class MandatoryStops:
         if st.stopped_since_s is None and obs.speed_mps < self.params.stop_speed_mps and d < STOP_REACHED_M:
             st.stopped_since_s = obs.t_s
         if st.stopped_since_s is None:
-            a = stop_accel_mps2(obs.speed_mps, d)
+            a = stop_accel_mps2(obs.speed_mps, d, self.params.control_period_s)
             rec = cruise.track(obs, max(d, MIN_HORIZON_M))
             a = min(a, rec.accel_mps2) if d > TERMINAL_LAW_M else a
             return Proposal(

@@ -17,16 +17,17 @@ def stopped_at_line(
     return speed_mps < stopped_speed_mps and 0.0 <= distance_to_line_m <= zone_m
 
 
-def stop_accel_mps2(speed_mps: float, distance_to_line_m: float) -> float:
+def stop_accel_mps2(speed_mps: float, distance_to_line_m: float, dt_s: float = 0.1) -> float:
     """Constant deceleration that stops the ego ``STOP_TARGET_BEFORE_LINE_M`` before the line [m/s^2] (<= 0).
 
-    Past the target point it asks for the full stop at once (the vehicle's brake limit then applies).
+    Past the target point it asks for the full stop within one control period ``dt_s`` (the vehicle's brake
+    limit then applies).
     """
     d = distance_to_line_m - STOP_TARGET_BEFORE_LINE_M
     if speed_mps <= 0.0:
         return 0.0
     if d <= 0.02:
-        return -speed_mps / 0.1
+        return -speed_mps / dt_s
     return -(speed_mps * speed_mps) / (2.0 * d)
 
 

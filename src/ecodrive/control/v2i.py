@@ -17,6 +17,9 @@ verdict) and proposes a command:
 from __future__ import annotations
 
 import enum
+from collections import deque
+from collections.abc import Mapping
+from types import MappingProxyType
 
 from ecodrive.control.cruise import CruiseRoom
 from ecodrive.control.mandatory import JunctionCrossing
@@ -35,6 +38,10 @@ DP_DEPARTURE_SIGNAL_M = 150.0
 """... or a signal is this close: the V2I modes take over [m]."""
 
 
+HISTORY_LENGTH = 1000
+"""Changes of phase kept in :attr:`V2iRoom.history` (a run makes a few dozen) [-]."""
+
+
 class RoadPhase(enum.Enum):
     """The V2I manoeuvre under way."""
 
@@ -49,14 +56,16 @@ class RoadPhase(enum.Enum):
 
 
 _MANOEUVRES = frozenset({RoadPhase.CRUISE, RoadPhase.PAG, RoadPhase.APPROACH, RoadPhase.ECO_STOP})
-TRANSITIONS: dict[RoadPhase, frozenset[RoadPhase]] = {
-    **{
-        p: (_MANOEUVRES | {RoadPhase.DEPARTURE, RoadPhase.DEPARTURE_DP}) - {p}
-        for p in (RoadPhase.CRUISE, RoadPhase.PAG, RoadPhase.APPROACH, RoadPhase.ECO_STOP)
-    },
-    RoadPhase.DEPARTURE: frozenset({RoadPhase.CRUISE}),
-    RoadPhase.DEPARTURE_DP: frozenset({RoadPhase.CRUISE}),
-}
+TRANSITIONS: Mapping[RoadPhase, frozenset[RoadPhase]] = MappingProxyType(
+    {
+        **{
+            p: (_MANOEUVRES | {RoadPhase.DEPARTURE, RoadPhase.DEPARTURE_DP}) - {p}
+            for p in (RoadPhase.CRUISE, RoadPhase.PAG, RoadPhase.APPROACH, RoadPhase.ECO_STOP)
+        },
+        RoadPhase.DEPARTURE: frozenset({RoadPhase.CRUISE}),
+        RoadPhase.DEPARTURE_DP: frozenset({RoadPhase.CRUISE}),
+    }
+)
 """The changes of phase that may happen: between cruising and the manoeuvres at a signal or STOP sign freely (the
 next object ahead decides); a departure ends only in cruise."""
 
@@ -91,8 +100,8 @@ class V2iRoom:
         """The ego stands at a signal's line when stopped this close to it (Eco-Approach's zone) [m]."""
         self.stop_sign_zone_m = stop_sign_zone_m
         """... and at a STOP line (Eco-Stop's zone); slow short of it, the ego creeps up [m]."""
-        self.history: list[tuple[RoadPhase, RoadPhase]] = []
-        """Every change of phase since the reset, in order."""
+        self.history: deque[tuple[RoadPhase, RoadPhase]] = deque(maxlen=HISTORY_LENGTH)
+        """The latest changes of phase since the reset, in order."""
         self.reset()
 
     def reset(self) -> None:

@@ -68,8 +68,20 @@ class ObservationBuilder:
         self._faults = spat_faults if spat_faults is not None else SpatFaults()
         self._route_length_m = route.length_m
 
+    def broadcast(self, view: EgoView) -> None:
+        """The lead's V2V message of this simulation step onto the channel (the lead broadcasts at the
+        simulation's rate, whatever the ego's control period)."""
+        o = view.lead
+        if (
+            o is not None
+            and o.v2v
+            and o.gap_m <= self.params.sensor_range_m
+            and o.gap_m <= self.params.v2v_range_m
+        ):
+            self.channel.send(V2VMessage(o.id, view.t_s, o.speed_mps, o.accel_mps2))
+
     def build(self, view: EgoView) -> Observation:
-        """The observation of one step."""
+        """The observation of one step (this step's V2V message is broadcast first)."""
         route, params = self.route, self.params
         t, s = view.t_s, view.s_m
         lead = None

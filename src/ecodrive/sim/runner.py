@@ -325,7 +325,9 @@ def run_case(
                 if cmd is None or entered_steps % steps_per_control == 0:
                     obs = observer.build(view)
                     cmd = controller.step(obs)
-                    lane_change = cmd.lane_change  # a lane change is requested once, where it was decided
+                    lane_change = cmd.lane_change  # requested on the control steps, 0 on the held ones
+                else:
+                    observer.broadcast(view)  # the lead broadcasts every simulation step
                 # between two control steps the acceleration target is held; the dynamics integrate every step
                 _, v_new, a = dynamics.step(vehicle, view.s_m, view.speed_mps, cmd.accel_mps2, grade, dt)
                 control = EgoControl(v_new, a, lane_change, cmd.cross_junction)

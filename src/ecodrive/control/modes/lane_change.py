@@ -14,14 +14,12 @@ it is *preferable* when the target lane lets the ego drive closer to its Eco-Cru
 there (the reference, capped by a target-lane leader within ``lookahead_m``) beats the current lane's by
 ``min_speed_gain_mps``, or merely matches it when the current lead is erratic.
 
-How the controller uses it::
-
-    decision = decide_lane_change(obs, params.gap, v_eco, leader_erratic=monitor.last.erratic)
-    if (monitor.last.erratic or monitor.last.slow) and decision.direction != 0:
-        lane_mode.begin(decision.direction, obs)
-    rec = lane_mode.update(obs)                  # each step while lane_mode.state == "changing"
-    Command(accel_mps2=safety.apply(obs, rec.accel_mps2).accel_mps2, mode=lane_mode.name,
-            lane_change=lane_mode.requested_lane_change)
+How the controller uses it: each step the car-following room asks
+``lane_mode.decide(obs, ModeContext(reference_speed_mps=v_eco, lead_verdict=verdict))`` with the leader
+monitor's verdict. Idle, the mode starts a change behind an erratic or slow lead when
+:func:`~ecodrive.control.modes.gap_acceptance.decide_lane_change` finds a safe, preferable lane outside an
+intersection's approach zone; while changing, it tracks the change. Its ``Decision`` applies while the change is
+under way and carries the direction in ``lane_change``.
 
 ``requested_lane_change`` is +1 (left) or -1 (right) while the change is under way and its gaps still hold,
 and 0 once the ego is in the target lane (``state == "done"``), or when the change was abandoned (``state ==
@@ -77,11 +75,16 @@ class LaneChangeParams:
     """No lane change is started closer than this to a signal or STOP sign: the intersection's approach zone
     [m]."""
     passed_line_m: float = 5.0
-    """A STOP line counts as ahead until the front is this far past it (the junction being crossed) [m]."""
+    """A STOP line counts as ahead until the front is this far past it (the junction being crossed) [m]. The
+    runner's map reports a sign only until 0.5 m past its line, which then bounds this in closed loop."""
 
     def __post_init__(self) -> None:
         if not self.max_duration_s > 0:
             raise ValueError(f"max_duration_s must be positive, got {self.max_duration_s!r}")
+
+
+_IDLE = Decision(accel_mps2=0.0, applies=False, reason="no lane change")
+"""The decision while no change is under way or started (immutable, shared)."""
 
 
 class LaneChangeMode:
@@ -188,7 +191,7 @@ class LaneChangeMode:
                 reason=rec.reason,
             )
         verdict = ctx.lead_verdict
-        idle = Decision(accel_mps2=0.0, applies=False, reason="no lane change")
+        idle = _IDLE
         if verdict not in (LeadVerdict.ERRATIC, LeadVerdict.SLOW) or self._near_intersection(obs):
             return idle
         v_ref = ctx.reference_speed_mps if ctx.reference_speed_mps is not None else obs.speed_limit_mps

@@ -94,6 +94,13 @@ class LeaderAssessment:
     """How long the lead has been slow without interruption [s]."""
 
 
+_NO_LEAD = Decision(accel_mps2=0.0, applies=False, lead_verdict=LeadVerdict.NORMAL, reason="no lead")
+_ERRATIC = Decision(accel_mps2=0.0, lead_verdict=LeadVerdict.ERRATIC, reason="erratic lead")
+_SLOW = Decision(accel_mps2=0.0, lead_verdict=LeadVerdict.SLOW, reason="slow lead")
+_NORMAL = Decision(accel_mps2=0.0, lead_verdict=LeadVerdict.NORMAL, reason="normal lead")
+"""The monitor's four decisions (immutable, shared; the numbers behind a verdict are in :meth:`assess`)."""
+
+
 class LeaderMonitor:
     """Sliding-window erratic / slow-leader detector (see the module docstring)."""
 
@@ -138,17 +145,10 @@ class LeaderMonitor:
         while there is a lead; ``ctx.reference_speed_mps`` is the speed a slow lead is measured against."""
         a = self.assess(obs, ctx.reference_speed_mps)
         if a.lead_id is None:
-            return Decision(accel_mps2=0.0, applies=False, lead_verdict=LeadVerdict.NORMAL, reason="no lead")
+            return _NO_LEAD
         if a.erratic:
-            verdict, why = (
-                LeadVerdict.ERRATIC,
-                f"lead {a.lead_id} erratic (RMS {a.fast_accel_rms_mps2:.2f} m/s^2)",
-            )
-        elif a.slow:
-            verdict, why = LeadVerdict.SLOW, f"lead {a.lead_id} slow for {a.slow_for_s:.1f} s"
-        else:
-            verdict, why = LeadVerdict.NORMAL, f"lead {a.lead_id} normal"
-        return Decision(accel_mps2=0.0, lead_verdict=verdict, reason=why)
+            return _ERRATIC
+        return _SLOW if a.slow else _NORMAL
 
     def assess(self, obs: Observation, reference_speed_mps: float | None = None) -> LeaderAssessment:
         """Add this step's observation of the lead and judge it; ``reference_speed_mps`` defaults to the

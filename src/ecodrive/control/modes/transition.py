@@ -19,6 +19,7 @@ with ``dv < 0`` and the duration ``4 |dv|``, so the speed decreases smoothly fro
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ecodrive.control.types import NO_CONTEXT, Decision, ModeContext, Observation
@@ -127,6 +128,12 @@ class TransitionParams:
     """The Transition State ends early when the speed is this close to the Eco-Cruise speed [m/s]."""
     gain_per_s: float = 1.0
     """Feedback gain tracking the Transition State's speed (a 1 s time constant) [1/s]."""
+
+    def __post_init__(self) -> None:
+        for name in ("trigger_mps", "done_mps", "gain_per_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
 
 
 class TransitionMode:

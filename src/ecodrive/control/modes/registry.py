@@ -13,6 +13,7 @@ import difflib
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 from ecodrive.control.modes.acc import AccMode, AccParams
@@ -129,25 +130,31 @@ class ModeDeps:
     settings: ModeSettings = field(default_factory=ModeSettings)
 
 
-MODES: dict[str, Callable[[ModeDeps], Mode]] = {
-    EcoCruise.name: lambda d: EcoCruise(d.reference, d.params, d.settings.eco_cruise),
-    PassAtGreen.name: lambda d: PassAtGreen(
-        d.params, d.vehicle, d.reference, pag=d.settings.pass_at_green, fuel_model=d.fuel_model
-    ),
-    EcoApproach.name: lambda d: EcoApproach(d.params, d.vehicle, d.settings.eco_approach),
-    EcoDeparture.name: lambda d: EcoDeparture(
-        d.params, d.vehicle, d.reference, departure=d.settings.eco_departure, fuel_model=d.fuel_model
-    ),
-    EcoStop.name: lambda d: EcoStop(d.params, d.vehicle, stop=d.settings.eco_stop, fuel_model=d.fuel_model),
-    TransitionMode.name: lambda d: TransitionMode(d.settings.transition),
-    AccMode.name: lambda d: AccMode(d.params, d.vehicle, d.settings.acc, reference=d.reference),
-    CaccMode.name: lambda d: CaccMode(d.params, d.vehicle, d.settings.cacc, reference=d.reference),
-    EcoCaccMode.name: lambda d: EcoCaccMode(d.params, d.vehicle, d.settings.eco_cacc, reference=d.reference),
-    LeaderMonitor.name: lambda d: LeaderMonitor(d.params, d.settings.leader_monitor),
-    LaneChangeMode.name: lambda d: LaneChangeMode(
-        d.params, d.vehicle, d.settings.lane_change, reference=d.reference
-    ),
-}
+MODES: Mapping[str, Callable[[ModeDeps], Mode]] = MappingProxyType(
+    {
+        EcoCruise.name: lambda d: EcoCruise(d.reference, d.params, d.settings.eco_cruise),
+        PassAtGreen.name: lambda d: PassAtGreen(
+            d.params, d.vehicle, d.reference, pag=d.settings.pass_at_green, fuel_model=d.fuel_model
+        ),
+        EcoApproach.name: lambda d: EcoApproach(d.params, d.vehicle, d.settings.eco_approach),
+        EcoDeparture.name: lambda d: EcoDeparture(
+            d.params, d.vehicle, d.reference, departure=d.settings.eco_departure, fuel_model=d.fuel_model
+        ),
+        EcoStop.name: lambda d: EcoStop(
+            d.params, d.vehicle, stop=d.settings.eco_stop, fuel_model=d.fuel_model
+        ),
+        TransitionMode.name: lambda d: TransitionMode(d.settings.transition),
+        AccMode.name: lambda d: AccMode(d.params, d.vehicle, d.settings.acc, reference=d.reference),
+        CaccMode.name: lambda d: CaccMode(d.params, d.vehicle, d.settings.cacc, reference=d.reference),
+        EcoCaccMode.name: lambda d: EcoCaccMode(
+            d.params, d.vehicle, d.settings.eco_cacc, reference=d.reference
+        ),
+        LeaderMonitor.name: lambda d: LeaderMonitor(d.params, d.settings.leader_monitor),
+        LaneChangeMode.name: lambda d: LaneChangeMode(
+            d.params, d.vehicle, d.settings.lane_change, reference=d.reference
+        ),
+    }
+)
 """Every mode's builder by registry name."""
 
 

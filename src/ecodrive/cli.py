@@ -7,15 +7,17 @@ an argument), 130 interrupted. Errors are printed on one line, without a traceba
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ecodrive.cases import DEFAULT_REFERENCE, GlosaOptions, get_case
 from ecodrive.defaults import DEFAULT_SEED
 from ecodrive.errors import OneLineParser, UsageError, run_command
+
+if TYPE_CHECKING:
+    from ecodrive.scenario import Scenario
 
 _GLOSA = GlosaOptions()
 """The GLOSA device's defaults, for the help texts."""
@@ -58,6 +60,24 @@ def _out_dir(text: str) -> Path:
     return path
 
 
+def _with_grid(sc: Scenario, ds_m: float | None, dv_mps: float | None) -> Scenario:
+    """The scenario with ``--ds``/``--dv`` as its DP grid, through the scenario's own bounds (a value the scenario
+    file would refuse is refused naming the argument)."""
+    from ecodrive.errors import ScenarioError
+    from ecodrive.scenario import scenario_from_dict
+
+    for flag, key, value in (("--ds", "ds_m", ds_m), ("--dv", "dv_mps", dv_mps)):
+        if value is None:
+            continue
+        data = sc.model_dump(mode="python", exclude={"source"})
+        data["controller"][key] = value
+        try:
+            sc = scenario_from_dict(data, sc.source)
+        except ScenarioError as exc:
+            raise UsageError(f"{flag} {value:g}: {exc.reason}") from None
+    return sc
+
+
 def _cmd_eco_cruise(args: argparse.Namespace) -> int:
     from ecodrive.scenario import load_scenario
     from ecodrive.vehicle.fuel import FUEL_MODELS, get_fuel_model
@@ -74,8 +94,8 @@ def _cmd_eco_cruise(args: argparse.Namespace) -> int:
 
     route = Route.from_scenario(sc)
     vehicle = vehicle_from_spec(sc.vehicle.preset, dict(sc.vehicle.model_extra or {}))
+    sc = _with_grid(sc, args.ds, args.dv)
     cfg = DPConfig.from_controller_spec(sc.controller)
-    cfg = dataclasses.replace(cfg, ds_m=args.ds or cfg.ds_m, dv_mps=args.dv or cfg.dv_mps)
     profile = solve_eco_cruise(route, vehicle, get_fuel_model(fuel_name, vehicle), cfg, stop_at_signals=True)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

@@ -33,6 +33,13 @@ class UsageError(EcodriveError):
     exit_code = 2
 
 
+class ProblemTooLarge(EcodriveError):
+    """An optimisation problem too large to set up (the grid would not fit in memory): the message says its size,
+    the limit and the settings that make it."""
+
+    exit_code = 2
+
+
 class InfeasibleProblem(EcodriveError):
     """An optimisation problem has no feasible solution; the message names the constraint and position."""
 

@@ -192,6 +192,8 @@ def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario
         sc = Scenario.model_validate({**data, "source": source})
     except ValidationError as err:
         raise _error_from_pydantic(source, err) from None
+    except RecursionError:
+        raise ScenarioError(source, "(top level)", "tables or arrays nested too deep to check") from None
     _check_layout(source, sc)
     return sc
 
@@ -225,6 +227,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(source, "(toml)", f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(source, "(toml)", "tables or arrays nested too deep to read") from None
     if not data:
         raise ScenarioError(source, "(file)", "empty scenario: required keys name and [route] missing")
     return scenario_from_dict(data, source)

@@ -11,7 +11,7 @@ import pytest
 
 from ecodrive.errors import ProblemTooLarge, ScenarioError
 from ecodrive.optimize import DPConfig, build_problem
-from ecodrive.optimize.eco_cruise import MAX_DP_STATES
+from ecodrive.optimize.config import MAX_DP_STATES
 from ecodrive.route import Route
 from ecodrive.scenario import load_scenario
 from ecodrive.vehicle.fuel import get_fuel_model

@@ -1,4 +1,5 @@
-"""The Eco-Cruise DP's configuration: resolution, cost weight and comfort limits."""
+"""The Eco-Cruise DP's configuration: resolution, cost weight and comfort limits, and the largest grid it may
+make."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import math
 from dataclasses import dataclass
 
 from ecodrive.defaults import COMFORT_ACCEL_MPS2, COMFORT_DECEL_MPS2, DEFAULT_TIME_WEIGHT_G_PER_S
+from ecodrive.errors import ProblemTooLarge
 from ecodrive.scenario import ControllerSpec
 
 
@@ -50,4 +52,21 @@ class DPConfig:
             time_weight_g_per_s=spec.time_weight_g_per_s,
             comfort_accel_mps2=spec.comfort_accel_mps2,
             comfort_decel_mps2=spec.comfort_decel_mps2,
+        )
+
+
+MAX_DP_STATES = 50_000_000
+"""Largest DP grid (nodes x grid speeds) ecodrive sets up: its value, policy and band arrays then take about 1.2 GB
+(arlington at ds = 1 m, dv = 0.05 m/s has 2.8 million states) [-]."""
+
+
+def check_grid_size(length_m: float, n_breaks: int, top_speed_mps: float, cfg: DPConfig) -> None:
+    """Refuse a grid larger than :data:`MAX_DP_STATES` before allocating it."""
+    n_nodes = math.ceil(length_m / cfg.ds_m) + n_breaks
+    n_speeds = math.floor(top_speed_mps / cfg.dv_mps) + 2
+    if n_nodes * n_speeds > MAX_DP_STATES:
+        raise ProblemTooLarge(
+            f"the Eco-Cruise DP grid would have {n_nodes:,} nodes x {n_speeds:,} speeds = {n_nodes * n_speeds:,} "
+            f"states, more than {MAX_DP_STATES:,} (ds_m = {cfg.ds_m:g} m over {length_m:,.0f} m, "
+            f"dv_mps = {cfg.dv_mps:g} m/s up to {top_speed_mps:.1f} m/s): raise ds_m or dv_mps"
         )

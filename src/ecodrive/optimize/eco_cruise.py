@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecodrive.errors import InfeasibleProblem, ProblemTooLarge
+from ecodrive.errors import InfeasibleProblem
 from ecodrive.optimize import dp
-from ecodrive.optimize.config import DPConfig
+from ecodrive.optimize.config import DPConfig, check_grid_size
 from ecodrive.optimize.profile import SpeedProfile
 from ecodrive.route import Route
 from ecodrive.units import GRAVITY_MPS2
@@ -233,23 +233,6 @@ def _node_limits(route: Route, s: np.ndarray) -> np.ndarray:
     return np.minimum(lim[after], lim[before])
 
 
-MAX_DP_STATES = 50_000_000
-"""Largest DP grid (nodes x grid speeds) ecodrive sets up: its value, policy and band arrays then take about 1.2 GB
-(arlington at ds = 1 m, dv = 0.05 m/s has 2.8 million states) [-]."""
-
-
-def _check_size(length_m: float, n_breaks: int, top_speed_mps: float, cfg: DPConfig) -> None:
-    """Refuse a grid larger than :data:`MAX_DP_STATES` before allocating it."""
-    n_nodes = math.ceil(length_m / cfg.ds_m) + n_breaks
-    n_speeds = math.floor(top_speed_mps / cfg.dv_mps) + 2
-    if n_nodes * n_speeds > MAX_DP_STATES:
-        raise ProblemTooLarge(
-            f"the Eco-Cruise DP grid would have {n_nodes:,} nodes x {n_speeds:,} speeds = {n_nodes * n_speeds:,} "
-            f"states, more than {MAX_DP_STATES:,} (ds_m = {cfg.ds_m:g} m over {length_m:,.0f} m, "
-            f"dv_mps = {cfg.dv_mps:g} m/s up to {top_speed_mps:.1f} m/s): raise ds_m or dv_mps"
-        )
-
-
 def build_problem(
     route: Route,
     vehicle: VehicleParams,
@@ -288,7 +271,7 @@ def build_problem(
         if breaks[-1] + _POS_TOL_M < b < s1 - _POS_TOL_M:  # features closer than the tolerance share a node
             breaks.append(b)
     breaks.append(s1)
-    _check_size(s1 - s0, len(breaks), float(route.segment_speed_limit_mps.max()), cfg)
+    check_grid_size(s1 - s0, len(breaks), float(route.segment_speed_limit_mps.max()), cfg)
     s, stage_lengths = _node_positions(breaks, cfg.ds_m)
     limits = _node_limits(route, s)
 

@@ -13,6 +13,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ecodrive.cases import DEFAULT_REFERENCE, GlosaOptions, get_case
+from ecodrive.cli.arguments import (
+    _arg_type,
+    _case_list,
+    _out_dir,
+    _positive_float,
+    _positive_int,
+    _seed,
+    _workers,
+)
 from ecodrive.defaults import DEFAULT_SEED
 from ecodrive.errors import OneLineParser, UsageError, run_command
 
@@ -21,43 +30,6 @@ if TYPE_CHECKING:
 
 _GLOSA = GlosaOptions()
 """The GLOSA device's defaults, for the help texts."""
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= value < 2**31:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in 0..2147483647")
-    return value
-
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 1 <= value <= 256:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in 1..256")
-    return value
-
-
-def _out_dir(text: str) -> Path:
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
-    return path
 
 
 def _with_grid(sc: Scenario, ds_m: float | None, dv_mps: float | None) -> Scenario:
@@ -201,33 +173,6 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
             f"{name}: {sc.length_m:.0f} m, {len(sc.route.signals)} signals, {len(sc.route.stop_signs)} STOP signs"
         )
     return 0
-
-
-def _arg_type(fn: Callable[[str], Any]) -> Callable[[str], Any]:
-    """An argparse type from a function that raises ``UsageError`` or ``ValueError``."""
-
-    def parse(text: str) -> Any:
-        try:
-            return fn(text)
-        except (UsageError, ValueError) as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
-
-    parse.__name__ = getattr(fn, "__name__", "value")
-    return parse
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise ValueError(f"{text!r} must be a positive integer")
-    return value
-
-
-def _case_list(text: str) -> tuple[str, ...]:
-    names = [part.strip() for part in text.split(",") if part.strip()]
-    if not names:
-        raise UsageError("expected a comma-separated list of case names or numbers")
-    return tuple(dict.fromkeys(get_case(n).name for n in names))
 
 
 def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:

@@ -152,7 +152,7 @@ class HighLevelController:
         self.v2i.reset()
         self.following.reset()
         self.limits.reset()
-        self.crossing.sign_id = None
+        self.crossing.reset()
         self._mode = "start"
         self.log.clear()
 

@@ -53,6 +53,10 @@ class JunctionCrossing:
     takes the crossing over until the front is ``CROSSING_CLEARED_M`` past the line)."""
 
     def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Not crossing."""
         self.sign_id: str | None = None
 
     def start(self, sign_id: str) -> None:

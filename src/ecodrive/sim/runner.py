@@ -176,9 +176,9 @@ def build_controller(
         lane_change=case.lane_change,
     )
     fuel = get_fuel_model(scenario.controller.fuel_model, vehicle)
-    settings = (mode_settings or ModeSettings()).with_time_weight(params.time_weight_g_per_s)
+    # the controller gives every mode that prices time the scenario's time weight (params)
     return HighLevelController(
-        profile, params, vehicle, fuel, config=config, stops=tuple(stops), settings=settings
+        profile, params, vehicle, fuel, config=config, stops=tuple(stops), settings=mode_settings
     )
 
 
